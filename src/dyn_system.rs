@@ -1,0 +1,82 @@
+//! A system of runtime size, backed by `Vec` (feature `alloc`).
+
+use alloc::vec::Vec;
+
+use crate::diagnostics::Diagnostics;
+use crate::integrate::{Integrator, Workspace};
+use crate::particle::{at_index, check_state, inverse_mass};
+use crate::system::{check_dt, system_api};
+use crate::{AdvanceError, ConfigError, Force, Particle, Scalar, State, StepError};
+
+/// `n` particles in `D` dimensions, `n` chosen at run time: the same kernels and methods as
+/// [`System`](crate::System), with `Vec` storage. Scratch memory grows on the first step with an
+/// integrator that needs more; later steps allocate nothing.
+///
+/// # Examples
+///
+/// ```
+/// use mote::{DynSystem, ForwardEuler, Gravity, Particle};
+/// let particles = (0..3).map(|i| Particle::free([f64::from(i), 0.0], [0.0; 2], 1.0));
+/// let particles: Result<Vec<_>, _> = particles.collect();
+/// let mut sys = DynSystem::new(&particles?, Gravity::new([0.0, -1.0])?)?;
+/// sys.step(&mut ForwardEuler, 1.0)?;
+/// assert_eq!(sys.velocity(2), Some([0.0, -1.0]));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct DynSystem<S, F, const D: usize> {
+    position: Vec<[S; D]>,
+    velocity: Vec<[S; D]>,
+    mass: Vec<S>,
+    inv_mass: Vec<S>,
+    forces: F,
+    scratch: Vec<[S; D]>,
+}
+
+impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
+    /// Builds a system, validating as [`System::new`](crate::System::new) does.
+    ///
+    /// # Errors
+    ///
+    /// As [`System::new`](crate::System::new).
+    pub fn new(particles: &[Particle<S, D>], forces: F) -> Result<Self, ConfigError> {
+        const { assert!(D >= 1, "a system needs at least one dimension") };
+        let mut inv_mass = Vec::with_capacity(particles.len());
+        for (i, p) in particles.iter().enumerate() {
+            check_state(&p.position, &p.velocity).map_err(|e| at_index(e, i))?;
+            inv_mass.push(inverse_mass(p.mass, i)?);
+        }
+        forces.validate(particles.len())?;
+        Ok(Self {
+            position: particles.iter().map(|p| p.position).collect(),
+            velocity: particles.iter().map(|p| p.velocity).collect(),
+            mass: particles.iter().map(|p| p.mass).collect(),
+            inv_mass,
+            forces,
+            scratch: Vec::new(),
+        })
+    }
+
+    /// Advances the state by one step `dt`.
+    ///
+    /// # Errors
+    ///
+    /// As [`System::step`](crate::System::step); the state is unchanged on error.
+    pub fn step<I: Integrator<S, D>>(&mut self, integrator: &mut I, dt: S) -> Result<(), StepError> {
+        check_dt(dt)?;
+        let needed = I::SCRATCH.saturating_mul(self.position.len());
+        if self.scratch.len() < needed {
+            self.scratch.resize(needed, [S::ZERO; D]);
+        }
+        let ws = Workspace {
+            position: &mut self.position,
+            velocity: &mut self.velocity,
+            mass: &self.mass,
+            inv_mass: &self.inv_mass,
+            scratch: &mut self.scratch,
+        };
+        integrator.step(ws, &self.forces, dt)
+    }
+
+    system_api!();
+}

@@ -1,0 +1,233 @@
+//! Typed errors: one enum for building a configuration, one for stepping it.
+
+use core::fmt;
+
+/// A named parameter of a particle or force, as reported by [`ConfigError::InvalidParameter`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
+pub enum Parameter {
+    /// A particle's mass.
+    Mass,
+    /// A spring's stiffness `k`.
+    Stiffness,
+    /// A spring's isotropic damping `b`.
+    Damping,
+    /// A spring's damping along its axis.
+    AxialDamping,
+    /// A spring's rest length `L`.
+    RestLength,
+    /// A drag coefficient `c`.
+    Drag,
+    /// A gravitational acceleration component.
+    Gravity,
+    /// An anchor point coordinate.
+    Anchor,
+    /// A particle's position coordinate.
+    Position,
+    /// A particle's velocity coordinate.
+    Velocity,
+}
+
+impl Parameter {
+    /// The parameter's name, as used in messages.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// assert_eq!(mote::Parameter::RestLength.name(), "rest length");
+    /// ```
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Mass => "mass",
+            Self::Stiffness => "stiffness",
+            Self::Damping => "damping",
+            Self::AxialDamping => "axial damping",
+            Self::RestLength => "rest length",
+            Self::Drag => "drag coefficient",
+            Self::Gravity => "gravity",
+            Self::Anchor => "anchor point",
+            Self::Position => "position",
+            Self::Velocity => "velocity",
+        }
+    }
+}
+
+impl fmt::Display for Parameter {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Why a configuration (particles, forces, oscillator parameters) was rejected when it was built.
+///
+/// # Examples
+///
+/// ```
+/// use mote::{ConfigError, Parameter, Particle};
+/// let err = Particle::<f64, 1>::free([0.0], [0.0], -1.0).unwrap_err();
+/// assert_eq!(err, ConfigError::InvalidParameter { parameter: Parameter::Mass, index: None });
+/// assert_eq!(err.to_string(), "mass must be finite and greater than zero");
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// A parameter is NaN, infinite, negative, or (for a free particle's mass) zero.
+    InvalidParameter {
+        /// Which parameter.
+        parameter: Parameter,
+        /// The particle or force element it belongs to, when known.
+        index: Option<usize>,
+    },
+    /// A value cannot be represented in the chosen scalar (fixed-point range, f32 overflow, NaN).
+    Unrepresentable {
+        /// Which parameter.
+        parameter: Parameter,
+    },
+    /// A force refers to a particle index that the system does not have.
+    ParticleOutOfRange {
+        /// The index found in the force.
+        particle: usize,
+        /// The number of particles in the system.
+        len: usize,
+    },
+    /// A spring connects a particle to itself.
+    SelfSpring {
+        /// The particle.
+        particle: usize,
+    },
+    /// A fixed-capacity list is full.
+    CapacityExceeded {
+        /// Its capacity.
+        capacity: usize,
+    },
+    /// A fixed-point overflow while deriving a quantity (e.g. `1 / mass`) from the configuration.
+    Overflow {
+        /// Which parameter.
+        parameter: Parameter,
+        /// The particle or element, when known.
+        index: Option<usize>,
+    },
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::InvalidParameter { parameter, index } => {
+                let rule = match parameter {
+                    Parameter::Mass => "finite and greater than zero",
+                    Parameter::Gravity | Parameter::Anchor | Parameter::Position | Parameter::Velocity => "finite",
+                    _ => "finite and not negative",
+                };
+                write!(f, "{parameter} must be {rule}")?;
+                if let Some(i) = index {
+                    write!(f, " (element {i})")?;
+                }
+                Ok(())
+            }
+            Self::Unrepresentable { parameter } => {
+                write!(f, "{parameter} cannot be represented in the chosen scalar type")
+            }
+            Self::ParticleOutOfRange { particle, len } => {
+                write!(f, "particle index {particle} out of range for a system of {len} particles")
+            }
+            Self::SelfSpring { particle } => write!(f, "spring connects particle {particle} to itself"),
+            Self::CapacityExceeded { capacity } => write!(f, "capacity of {capacity} elements exceeded"),
+            Self::Overflow { parameter, index } => {
+                write!(f, "fixed-point overflow deriving a value from the {parameter}")?;
+                if let Some(i) = index {
+                    write!(f, " (element {i})")?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+impl core::error::Error for ConfigError {}
+
+/// Why a step failed. A failed step leaves the system's state exactly as it was before the step.
+///
+/// # Examples
+///
+/// ```
+/// use mote::{Drag, ForwardEuler, Particle, StepError, System};
+/// let mut sys = System::new([Particle::free([1.0_f64], [0.0], 1.0)?], Drag::new(0.0)?)?;
+/// assert_eq!(sys.step(&mut ForwardEuler, -0.1), Err(StepError::InvalidTimeStep));
+/// assert_eq!(sys.position(0), Some([1.0]));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
+pub enum StepError {
+    /// The time step is zero, negative, NaN or infinite, or a frame was split into zero sub-steps.
+    InvalidTimeStep,
+    /// The step would produce a NaN or infinite position or velocity (the simulation diverged).
+    NonFinite {
+        /// The first particle found with a non-finite result.
+        particle: usize,
+    },
+    /// Fixed-point arithmetic overflowed (the value left the format's range).
+    Overflow {
+        /// The particle whose computation overflowed, when known.
+        particle: Option<usize>,
+    },
+    /// A force refers to a particle the system does not have (only possible with a custom
+    /// [`Force`](crate::Force) whose `validate` does not check its indices).
+    ParticleOutOfRange {
+        /// The index found.
+        particle: usize,
+    },
+    /// The scratch memory given to the integrator is smaller than it needs.
+    ScratchTooSmall {
+        /// Buffers of one vector per particle that the integrator needs.
+        needed: usize,
+        /// Buffers available.
+        available: usize,
+    },
+}
+
+impl fmt::Display for StepError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::InvalidTimeStep => f.write_str("time step must be finite and greater than zero"),
+            Self::NonFinite { particle } => {
+                write!(f, "particle {particle} diverged: position or velocity not finite")
+            }
+            Self::Overflow { particle: Some(p) } => write!(f, "fixed-point overflow at particle {p}"),
+            Self::Overflow { particle: None } => f.write_str("fixed-point overflow"),
+            Self::ParticleOutOfRange { particle } => write!(f, "force refers to missing particle {particle}"),
+            Self::ScratchTooSmall { needed, available } => {
+                write!(f, "integrator needs {needed} scratch buffers, {available} available")
+            }
+        }
+    }
+}
+
+impl core::error::Error for StepError {}
+
+/// A sub-step of [`System::advance`](crate::System::advance) failed; the state is the one after
+/// the last successful sub-step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct AdvanceError {
+    /// Sub-steps completed before the failing one (0-based index of the failing sub-step).
+    pub completed: u32,
+    /// Why it failed.
+    pub error: StepError,
+}
+
+impl fmt::Display for AdvanceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "sub-step {} failed: {}", self.completed, self.error)
+    }
+}
+
+impl core::error::Error for AdvanceError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        Some(&self.error)
+    }
+}

@@ -1,0 +1,62 @@
+//! Uniform gravity.
+
+use super::{Force, State, overflow};
+use crate::vector::{add_scaled, dot};
+use crate::{ConfigError, Parameter, Scalar, StepError};
+
+/// Uniform gravity: `f = m g` on every free particle, potential energy `-m g . x`.
+///
+/// # Examples
+///
+/// ```
+/// use mote::{ForwardEuler, Gravity, Particle, System};
+/// let mut sys = System::new([Particle::free([0.0, 10.0_f64], [0.0; 2], 2.0)?], Gravity::new([0.0, -10.0])?)?;
+/// sys.step(&mut ForwardEuler, 0.5)?;
+/// assert_eq!(sys.velocity(0), Some([0.0, -5.0]));
+/// assert_eq!(sys.potential_energy()?, 2.0 * 10.0 * 10.0);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Gravity<S, const D: usize> {
+    acceleration: [S; D],
+}
+
+impl<S: Scalar, const D: usize> Gravity<S, D> {
+    /// Gravity of acceleration `g`.
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::InvalidParameter`] if a component of `g` is not finite.
+    pub fn new(g: [S; D]) -> Result<Self, ConfigError> {
+        if crate::vector::is_finite(&g) {
+            Ok(Self { acceleration: g })
+        } else {
+            Err(ConfigError::InvalidParameter { parameter: Parameter::Gravity, index: None })
+        }
+    }
+    /// The acceleration `g`.
+    #[must_use]
+    pub const fn acceleration(&self) -> [S; D] {
+        self.acceleration
+    }
+}
+
+impl<S: Scalar, const D: usize> Force<S, D> for Gravity<S, D> {
+    #[inline]
+    fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+        for (i, (f, &m)) in force.iter_mut().zip(state.mass).enumerate() {
+            *f = add_scaled(*f, m, self.acceleration).ok_or(overflow(i))?;
+        }
+        Ok(())
+    }
+
+    fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
+        let mut u = S::ZERO;
+        for (i, (x, &m)) in state.position.iter().zip(state.mass).enumerate() {
+            let e = overflow(i);
+            u = u.checked_sub(m.checked_mul(dot(self.acceleration, *x).ok_or(e)?).ok_or(e)?).ok_or(e)?;
+        }
+        Ok(u)
+    }
+}

@@ -1,0 +1,194 @@
+//! Springs between two particles.
+
+use super::anchor::half;
+use super::{Element, State, non_negative, overflow, read, slot};
+use crate::vector::{add, dot, scale, sub};
+use crate::{ConfigError, Parameter, Scalar, StepError};
+
+/// A spring between particles `a` and `b`.
+///
+/// With `d = x_a - x_b`, `u = v_a - v_b` and `l = |d|`, the force on `a` is
+///
+/// ```text
+/// f_a = -k (l - L) d / l        stiffness (L = 0: simply -k d, no square root)
+///       - b u                   isotropic relative-velocity damping (the seed's demos)
+///       - c (u . d / d . d) d   damping along the spring axis only
+/// ```
+///
+/// and `f_b = -f_a`, so a spring never changes total momentum. Lists of springs (slices, arrays,
+/// `heapless::Vec`, `Vec`) are forces. Potential energy `k (l - L)^2 / 2`.
+///
+/// # Numeric behaviour
+///
+/// When the two particles coincide (`d = 0`) the direction is undefined: the stiffness term of a
+/// spring with `L > 0` and the axial damping term are then taken as zero. `l` is computed with
+/// [`Scalar::checked_sqrt`] (with the `micromath` feature, an approximation for `f32`). In
+/// fixed-point, `d . d` must fit the format (|d| < 181 in Q16.16, < 11.3 in Q8.24), or the step
+/// reports an overflow.
+///
+/// # Examples
+///
+/// ```
+/// use mote::{Spring, ForwardEuler, Particle, System};
+/// let spring = Spring::new(0, 1, 2.0_f64)?.with_rest_length(1.0)?;
+/// let particles = [Particle::free([0.0], [0.0], 1.0)?, Particle::free([3.0], [0.0], 1.0)?];
+/// let mut sys = System::new(particles, [spring])?;
+/// sys.step(&mut ForwardEuler, 0.5)?;
+/// // stretched by 2: force 4 towards each other
+/// assert_eq!(sys.velocity(0), Some([2.0]));
+/// assert_eq!(sys.velocity(1), Some([-2.0]));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Spring<S> {
+    a: usize,
+    b: usize,
+    stiffness: S,
+    rest_length: S,
+    damping: S,
+    axial_damping: S,
+}
+
+impl<S: Scalar> Spring<S> {
+    /// A zero-rest-length spring of stiffness `k` between `a` and `b`, with no damping.
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::SelfSpring`] if `a == b`; [`ConfigError::InvalidParameter`] if `k` is
+    /// negative or not finite. Indices are checked against the system when it is built.
+    pub fn new(a: usize, b: usize, k: S) -> Result<Self, ConfigError> {
+        if a == b {
+            return Err(ConfigError::SelfSpring { particle: a });
+        }
+        Ok(Self {
+            a,
+            b,
+            stiffness: non_negative(k, Parameter::Stiffness, None)?,
+            rest_length: S::ZERO,
+            damping: S::ZERO,
+            axial_damping: S::ZERO,
+        })
+    }
+
+    /// Sets the rest length `L`.
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::InvalidParameter`] if `L` is negative or not finite.
+    pub fn with_rest_length(mut self, rest_length: S) -> Result<Self, ConfigError> {
+        self.rest_length = non_negative(rest_length, Parameter::RestLength, None)?;
+        Ok(self)
+    }
+
+    /// Sets the isotropic relative-velocity damping `b`.
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::InvalidParameter`] if `b` is negative or not finite.
+    pub fn with_damping(mut self, damping: S) -> Result<Self, ConfigError> {
+        self.damping = non_negative(damping, Parameter::Damping, None)?;
+        Ok(self)
+    }
+
+    /// Sets the damping `c` along the spring axis.
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::InvalidParameter`] if `c` is negative or not finite.
+    pub fn with_axial_damping(mut self, axial_damping: S) -> Result<Self, ConfigError> {
+        self.axial_damping = non_negative(axial_damping, Parameter::AxialDamping, None)?;
+        Ok(self)
+    }
+
+    /// The two particles `(a, b)`.
+    #[must_use]
+    pub const fn particles(&self) -> (usize, usize) {
+        (self.a, self.b)
+    }
+    /// Stiffness `k`.
+    #[must_use]
+    pub const fn stiffness(&self) -> S {
+        self.stiffness
+    }
+    /// Rest length `L`.
+    #[must_use]
+    pub const fn rest_length(&self) -> S {
+        self.rest_length
+    }
+    /// Isotropic damping `b`.
+    #[must_use]
+    pub const fn damping(&self) -> S {
+        self.damping
+    }
+    /// Axial damping `c`.
+    #[must_use]
+    pub const fn axial_damping(&self) -> S {
+        self.axial_damping
+    }
+
+    /// The negated force on `a`, `-f_a = f_b`, at offset `d = x_a - x_b` and relative velocity
+    /// `u = v_a - v_b`.
+    #[inline]
+    fn pull<const D: usize>(&self, d: [S; D], u: [S; D]) -> Option<[S; D]> {
+        // Stiffness coefficient s with f = -s d.
+        let s = if self.rest_length == S::ZERO {
+            self.stiffness
+        } else {
+            let dd = dot(d, d)?;
+            if dd == S::ZERO {
+                S::ZERO
+            } else {
+                let l = dd.checked_sqrt()?;
+                self.stiffness.checked_mul(l.checked_sub(self.rest_length)?)?.checked_div(l)?
+            }
+        };
+        let mut pull = add(scale(s, d)?, scale(self.damping, u)?)?;
+        if self.axial_damping != S::ZERO {
+            let dd = dot(d, d)?;
+            if dd != S::ZERO {
+                let c = self.axial_damping.checked_mul(dot(u, d)?)?.checked_div(dd)?;
+                pull = add(pull, scale(c, d)?)?;
+            }
+        }
+        Some(pull)
+    }
+}
+
+impl<S: Scalar, const D: usize> Element<S, D> for Spring<S> {
+    fn validate(&self, particles: usize) -> Result<(), ConfigError> {
+        for p in [self.a, self.b] {
+            if p >= particles {
+                return Err(ConfigError::ParticleOutOfRange { particle: p, len: particles });
+            }
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+        let (a, b) = (self.a, self.b);
+        let e = overflow(a);
+        let d = sub(read(state.position, a)?, read(state.position, b)?).ok_or(e)?;
+        let u = sub(read(state.velocity, a)?, read(state.velocity, b)?).ok_or(e)?;
+        let pull = self.pull(d, u).ok_or(e)?;
+        let sa = slot(force, a)?;
+        *sa = sub(*sa, pull).ok_or(e)?;
+        let sb = slot(force, b)?;
+        *sb = add(*sb, pull).ok_or(overflow(b))?;
+        Ok(())
+    }
+
+    fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
+        let e = overflow(self.a);
+        let d = sub(read(state.position, self.a)?, read(state.position, self.b)?).ok_or(e)?;
+        let dd = dot(d, d).ok_or(e)?;
+        let stretch2 = if self.rest_length == S::ZERO {
+            dd
+        } else {
+            let ext = dd.checked_sqrt().ok_or(e)?.checked_sub(self.rest_length).ok_or(e)?;
+            ext.checked_mul(ext).ok_or(e)?
+        };
+        half(self.stiffness.checked_mul(stretch2).ok_or(e)?).ok_or(e)
+    }
+}

@@ -1,0 +1,68 @@
+//! # mote
+//!
+//! Dynamics of particle systems for microcontroller firmware: `#![no_std]`, no heap, no panics,
+//! generic over `f32`, `f64` and fixed-point numbers, with the number of particles fixed at
+//! compile time.
+//!
+//! A particle has a position `x`, a velocity `v = x'` and a mass `m`, and forces `f(x, v)` act
+//! on it. Newton's law `m x'' = f` becomes the first-order system `Y' = F(Y)` with `Y = (x, v)`,
+//! and an [`Integrator`] approximates its integral over each time step; the left-rectangle rule
+//! gives [`ForwardEuler`].
+//!
+//! ```
+//! use mote::{AnchorSpring, DampedOscillator, ForwardEuler, Particle, System};
+//!
+//! // One particle on the seed's spring f = -k (x - x0) - b v.
+//! let (m, k, b) = (1.0_f64, 4.0, 0.4);
+//! let spring = AnchorSpring::new(0, [0.0], k, b)?;
+//! let mut sys = System::new([Particle::free([1.0], [0.0], m)?], [spring])?;
+//!
+//! // One frame of 0.1 s in 10 sub-steps, checked against the exact solution.
+//! sys.advance(&mut ForwardEuler, 0.1, 10)?;
+//! let exact = DampedOscillator::new(m, k, b)?.state_at(1.0, 0.0, 0.1);
+//! // Forward Euler is first order: here the error is about 2e-3 (0.5 dt t |x''|).
+//! assert!((sys.position(0).unwrap()[0] - exact.position).abs() < 3e-3);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! - State: [`System`] (fixed arrays, `N` particles in `D` dimensions) or, with the `alloc`
+//!   feature, `DynSystem` (runtime size, `Vec`); both run the same slice kernels.
+//! - Scalars: [`Scalar`] for `f32`, `f64`, and `fixed`'s `FixedI32<Frac>` / `FixedI64<Frac>`
+//!   (Q16.16 = `I16F16`, Q8.24 = `I8F24`, ...). Fixed-point overflow is an error, never a wrap.
+//! - Forces: [`AnchorSpring`], [`Spring`], [`Gravity`], [`Drag`], tuples of forces, and your own
+//!   through [`Force`].
+//! - Errors: building validates everything ([`ConfigError`]); a step that fails returns a
+//!   [`StepError`] and leaves the state exactly as it was.
+#![no_std]
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+#![warn(clippy::pedantic)]
+// Physics code names its quantities as the formulas do (x, v, k, b, d...), and the tiny
+// vector helpers must inline into every kernel for the scalar checks to vanish.
+#![allow(clippy::many_single_char_names, clippy::similar_names, clippy::inline_always)]
+
+#[cfg(feature = "alloc")]
+extern crate alloc;
+
+mod analytic;
+mod diagnostics;
+#[cfg(feature = "alloc")]
+mod dyn_system;
+mod error;
+mod force;
+mod integrate;
+mod particle;
+mod scalar;
+mod system;
+mod vector;
+
+pub use analytic::{DampedOscillator, OscillatorState, Regime};
+pub use diagnostics::Diagnostics;
+#[cfg(feature = "alloc")]
+pub use dyn_system::DynSystem;
+pub use error::{AdvanceError, ConfigError, Parameter, StepError};
+pub use force::{AnchorSpring, Drag, Element, Force, Gravity, Spring, State};
+pub use integrate::{ForwardEuler, Integrator, Workspace};
+pub use particle::Particle;
+pub use scalar::Scalar;
+pub use system::System;

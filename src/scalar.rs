@@ -1,0 +1,248 @@
+//! The number types a system can be simulated in.
+//!
+//! Every algorithm in the crate is written once over [`Scalar`]. The trait is implemented for
+//! `f32` and `f64` (by a small macro) and generically for the signed 32- and 64-bit fixed-point
+//! types of the [`fixed`] crate (`FixedI32<Frac>`, `FixedI64<Frac>`; Q16.16 is
+//! [`fixed::types::I16F16`], Q8.24 is [`fixed::types::I8F24`]).
+//!
+//! # Numeric behaviour
+//!
+//! Kernels only use the `checked_*` methods. For floats these always return `Some` (IEEE 754
+//! arithmetic, round to nearest; overflow gives an infinity, invalid operations give NaN) and the
+//! step then rejects any non-finite result. For fixed-point types they return `None` on overflow
+//! (never wrap, never saturate silently), and the step reports
+//! [`StepError::Overflow`](crate::StepError::Overflow). The operator supertraits are there for
+//! callers' convenience; with fixed-point they panic in debug builds and wrap in release builds on
+//! overflow, exactly as the `fixed` crate defines them, so the library never uses them.
+
+use core::fmt::{Debug, Display};
+use core::ops::{Add, Div, Mul, Neg, Sub};
+
+use fixed::types::extra::{LeEqU32, LeEqU64};
+use fixed::{FixedI32, FixedI64};
+
+/// A real-number type the crate can simulate in: `f32`, `f64` or a signed fixed-point type.
+///
+/// # Examples
+///
+/// ```
+/// use fixed::types::I16F16;
+/// use mote::Scalar;
+///
+/// fn half<S: Scalar>(x: S) -> Option<S> {
+///     x.checked_mul(S::from_f64(0.5)?)
+/// }
+/// assert_eq!(half(3.0_f64), Some(1.5));
+/// assert_eq!(half(I16F16::from_bits(3 << 16)), Some(I16F16::from_bits(3 << 15)));
+/// // Fixed-point overflow is reported, never wrapped:
+/// assert_eq!(I16F16::MAX.checked_add(I16F16::ONE), None);
+/// ```
+pub trait Scalar:
+    Copy
+    + Default
+    + PartialEq
+    + PartialOrd
+    + Debug
+    + Display
+    + Send
+    + Sync
+    + 'static
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// Additive identity.
+    const ZERO: Self;
+    /// Multiplicative identity.
+    const ONE: Self;
+    /// Short name used in reports: `"f32"`, `"f64"`, `"q16.16"`, `"q8.24"`...
+    const NAME: &'static str;
+    /// `true` for fixed-point types (exact, deterministic, range-limited arithmetic).
+    const IS_FIXED: bool;
+
+    /// `self + rhs`; `None` on fixed-point overflow. Floats always return `Some`.
+    fn checked_add(self, rhs: Self) -> Option<Self>;
+    /// `self - rhs`; `None` on fixed-point overflow. Floats always return `Some`.
+    fn checked_sub(self, rhs: Self) -> Option<Self>;
+    /// `self * rhs`; `None` on fixed-point overflow. Floats always return `Some`.
+    fn checked_mul(self, rhs: Self) -> Option<Self>;
+    /// `self / rhs`; `None` on fixed-point overflow or division by zero. Floats always return
+    /// `Some` (division by zero gives an infinity or NaN, which the step rejects as non-finite).
+    fn checked_div(self, rhs: Self) -> Option<Self>;
+    /// `-self`; `None` on fixed-point overflow (`-MIN`). Floats always return `Some`.
+    fn checked_neg(self) -> Option<Self>;
+    /// Square root; `None` for negative input. Floats: NaN input gives `Some(NaN)`. With the
+    /// `micromath` feature, `f32` uses micromath's bit-manipulation approximation (relative error
+    /// up to about 3.5 %, see the README); otherwise the correctly rounded `libm` result.
+    /// Fixed-point: exact floor of the true root.
+    fn checked_sqrt(self) -> Option<Self>;
+    /// `false` for infinities and NaN; always `true` for fixed-point.
+    fn is_finite(self) -> bool;
+    /// Converts from `f64`, rounding to nearest; `None` if `value` is NaN, infinite, or out of
+    /// the type's range (never panics, unlike `fixed`'s `from_num`). `f32` returns `None` when
+    /// the rounded value overflows to infinity.
+    fn from_f64(value: f64) -> Option<Self>;
+    /// Converts to `f64` (exact for every type here but `FixedI64` with more than 53 significant
+    /// bits, which rounds to nearest).
+    fn to_f64(self) -> f64;
+    /// Absolute value; `None` on fixed-point overflow (`MIN`).
+    fn checked_abs(self) -> Option<Self> {
+        if self < Self::ZERO { self.checked_neg() } else { Some(self) }
+    }
+}
+
+macro_rules! impl_float {
+    ($t:ty, $name:literal, $sqrt:expr) => {
+        impl Scalar for $t {
+            const ZERO: Self = 0.0;
+            const ONE: Self = 1.0;
+            const NAME: &'static str = $name;
+            const IS_FIXED: bool = false;
+
+            #[inline(always)]
+            fn checked_add(self, rhs: Self) -> Option<Self> {
+                Some(self + rhs)
+            }
+            #[inline(always)]
+            fn checked_sub(self, rhs: Self) -> Option<Self> {
+                Some(self - rhs)
+            }
+            #[inline(always)]
+            fn checked_mul(self, rhs: Self) -> Option<Self> {
+                Some(self * rhs)
+            }
+            #[inline(always)]
+            fn checked_div(self, rhs: Self) -> Option<Self> {
+                Some(self / rhs)
+            }
+            #[inline(always)]
+            fn checked_neg(self) -> Option<Self> {
+                Some(-self)
+            }
+            #[inline]
+            fn checked_sqrt(self) -> Option<Self> {
+                if self < 0.0 { None } else { Some($sqrt(self)) }
+            }
+            #[inline(always)]
+            fn is_finite(self) -> bool {
+                <$t>::is_finite(self)
+            }
+            #[inline]
+            #[allow(clippy::cast_possible_truncation)]
+            fn from_f64(value: f64) -> Option<Self> {
+                let v = value as $t;
+                if Scalar::is_finite(v) { Some(v) } else { None }
+            }
+            #[inline(always)]
+            fn to_f64(self) -> f64 {
+                f64::from(self)
+            }
+        }
+    };
+}
+
+#[cfg(not(feature = "micromath"))]
+impl_float!(f32, "f32", libm::sqrtf);
+#[cfg(feature = "micromath")]
+impl_float!(f32, "f32", |x: f32| micromath::F32(x).sqrt().0);
+impl_float!(f64, "f64", libm::sqrt);
+
+macro_rules! impl_fixed {
+    ($fixed:ident, $leq:ident) => {
+        impl<Frac> Scalar for $fixed<Frac>
+        where
+            Frac: $leq + Send + Sync + 'static,
+        {
+            const ZERO: Self = Self::ZERO;
+            const ONE: Self = {
+                assert!(Self::INT_NBITS >= 2, "a fixed-point Scalar needs at least 2 integer bits to hold 1");
+                Self::from_bits(1 << Self::FRAC_NBITS)
+            };
+            const NAME: &'static str = fixed_name(Self::INT_NBITS, Self::FRAC_NBITS);
+            const IS_FIXED: bool = true;
+
+            #[inline(always)]
+            fn checked_add(self, rhs: Self) -> Option<Self> {
+                $fixed::checked_add(self, rhs)
+            }
+            #[inline(always)]
+            fn checked_sub(self, rhs: Self) -> Option<Self> {
+                $fixed::checked_sub(self, rhs)
+            }
+            #[inline(always)]
+            fn checked_mul(self, rhs: Self) -> Option<Self> {
+                $fixed::checked_mul(self, rhs)
+            }
+            #[inline(always)]
+            fn checked_div(self, rhs: Self) -> Option<Self> {
+                $fixed::checked_div(self, rhs)
+            }
+            #[inline(always)]
+            fn checked_neg(self) -> Option<Self> {
+                $fixed::checked_neg(self)
+            }
+            #[inline]
+            fn checked_sqrt(self) -> Option<Self> {
+                $fixed::checked_sqrt(self)
+            }
+            #[inline(always)]
+            fn is_finite(self) -> bool {
+                true
+            }
+            #[inline]
+            fn from_f64(value: f64) -> Option<Self> {
+                $fixed::checked_from_num(value)
+            }
+            #[inline]
+            fn to_f64(self) -> f64 {
+                $fixed::to_num::<f64>(self)
+            }
+        }
+    };
+}
+
+impl_fixed!(FixedI32, LeEqU32);
+impl_fixed!(FixedI64, LeEqU64);
+
+/// Report name of a fixed-point format, `"q<int>.<frac>"`, for the formats that have a short
+/// name here; others are reported as `"fixed"`.
+const fn fixed_name(int_bits: u32, frac_bits: u32) -> &'static str {
+    match (int_bits, frac_bits) {
+        (16, 16) => "q16.16",
+        (8, 24) => "q8.24",
+        (24, 8) => "q24.8",
+        (32, 32) => "q32.32",
+        _ => "fixed",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fixed::types::{I8F24, I16F16};
+
+    #[test]
+    fn fixed_conversion_never_panics() {
+        assert_eq!(I16F16::from_f64(f64::NAN), None);
+        assert_eq!(I16F16::from_f64(f64::INFINITY), None);
+        assert_eq!(I16F16::from_f64(40_000.0), None);
+        assert_eq!(I8F24::from_f64(128.0), None);
+        assert_eq!(I8F24::from_f64(-128.0), Some(I8F24::MIN));
+        assert_eq!(<I16F16 as Scalar>::NAME, "q16.16");
+        assert_eq!(<I8F24 as Scalar>::NAME, "q8.24");
+        assert_eq!(f32::from_f64(1e300), None);
+    }
+
+    #[test]
+    fn fixed_overflow_is_detected() {
+        let big = I16F16::from_bits(i32::MAX / 2 + 1);
+        assert_eq!(Scalar::checked_add(big, big), None);
+        assert_eq!(Scalar::checked_mul(I16F16::from_bits(300 << 16), I16F16::from_bits(300 << 16)), None);
+        assert_eq!(Scalar::checked_div(I16F16::ONE, I16F16::ZERO), None);
+        assert_eq!(Scalar::checked_neg(I16F16::MIN), None);
+        assert_eq!(Scalar::checked_sqrt(-I16F16::ONE), None);
+        assert_eq!(Scalar::checked_sqrt(I16F16::from_bits(4 << 16)), Some(I16F16::from_bits(2 << 16)));
+    }
+}

@@ -1,0 +1,68 @@
+//! Checked arithmetic on `[S; D]` vectors, the building block of every kernel.
+//!
+//! Each function returns `None` exactly when one component's [`Scalar`] operation does (fixed-point
+//! overflow); for floats they always return `Some` and compile to plain arithmetic.
+
+use crate::Scalar;
+
+/// The zero vector.
+#[inline(always)]
+pub(crate) fn zero<S: Scalar, const D: usize>() -> [S; D] {
+    [S::ZERO; D]
+}
+
+/// `a + b`.
+#[inline(always)]
+pub(crate) fn add<S: Scalar, const D: usize>(a: [S; D], b: [S; D]) -> Option<[S; D]> {
+    let mut out = a;
+    for (o, b) in out.iter_mut().zip(b) {
+        *o = o.checked_add(b)?;
+    }
+    Some(out)
+}
+
+/// `a - b`.
+#[inline(always)]
+pub(crate) fn sub<S: Scalar, const D: usize>(a: [S; D], b: [S; D]) -> Option<[S; D]> {
+    let mut out = a;
+    for (o, b) in out.iter_mut().zip(b) {
+        *o = o.checked_sub(b)?;
+    }
+    Some(out)
+}
+
+/// `s * a`.
+#[inline(always)]
+pub(crate) fn scale<S: Scalar, const D: usize>(s: S, a: [S; D]) -> Option<[S; D]> {
+    let mut out = a;
+    for o in &mut out {
+        *o = s.checked_mul(*o)?;
+    }
+    Some(out)
+}
+
+/// `a + s * b`.
+#[inline(always)]
+pub(crate) fn add_scaled<S: Scalar, const D: usize>(a: [S; D], s: S, b: [S; D]) -> Option<[S; D]> {
+    let mut out = a;
+    for (o, b) in out.iter_mut().zip(b) {
+        *o = o.checked_add(s.checked_mul(b)?)?;
+    }
+    Some(out)
+}
+
+/// `a . b`, summed in index order.
+#[inline(always)]
+pub(crate) fn dot<S: Scalar, const D: usize>(a: [S; D], b: [S; D]) -> Option<S> {
+    let mut acc = S::ZERO;
+    for (a, b) in a.into_iter().zip(b) {
+        acc = acc.checked_add(a.checked_mul(b)?)?;
+    }
+    Some(acc)
+}
+
+/// `true` when every component is finite.
+#[inline(always)]
+pub(crate) fn is_finite<S: Scalar, const D: usize>(a: &[S; D]) -> bool {
+    a.iter().all(|c| c.is_finite())
+}
