@@ -66,7 +66,9 @@ pub trait Scalar:
     fn checked_add(self, rhs: Self) -> Option<Self>;
     /// `self - rhs`; `None` on fixed-point overflow. Floats always return `Some`.
     fn checked_sub(self, rhs: Self) -> Option<Self>;
-    /// `self * rhs`; `None` on fixed-point overflow. Floats always return `Some`.
+    /// `self * rhs`; `None` on fixed-point overflow. Floats always return `Some` (IEEE, round
+    /// to nearest even). Fixed-point rounds the exact product to nearest, ties to even (the
+    /// `fixed` crate's own `*` truncates, which biases long runs).
     fn checked_mul(self, rhs: Self) -> Option<Self>;
     /// `self / rhs`; `None` on fixed-point overflow or division by zero. Floats always return
     /// `Some` (division by zero gives an infinity or NaN, which the step rejects as non-finite).
@@ -149,8 +151,30 @@ impl_float!(f32, "f32", libm::sqrtf);
 impl_float!(f32, "f32", |x: f32| micromath::F32(x).sqrt().0);
 impl_float!(f64, "f64", libm::sqrt);
 
+/// Round-half-to-even fixed-point product of raw bits `a * b >> frac`, `None` if the rounded
+/// result does not fit. Symmetric (`mul(-a, b) == -mul(a, b)`) and unbiased, unlike truncation,
+/// so rounding errors do not drift in one direction over many steps.
+macro_rules! round_mul {
+    ($name:ident, $bits:ty, $wide:ty) => {
+        #[inline(always)]
+        fn $name(a: $bits, b: $bits, frac: u32) -> Option<$bits> {
+            let p = <$wide>::from(a) * <$wide>::from(b); // |a b| < 2^(2 bits - 2): no overflow
+            if frac == 0 {
+                return <$bits>::try_from(p).ok();
+            }
+            let half: $wide = 1 << (frac - 1);
+            let rem = p & ((half << 1) - 1);
+            let floor = p >> frac;
+            let up = rem > half || (rem == half && floor & 1 == 1);
+            <$bits>::try_from(if up { floor + 1 } else { floor }).ok()
+        }
+    };
+}
+round_mul!(mul_i32, i32, i64);
+round_mul!(mul_i64, i64, i128);
+
 macro_rules! impl_fixed {
-    ($fixed:ident, $leq:ident) => {
+    ($fixed:ident, $leq:ident, $mul:ident) => {
         impl<Frac> Scalar for $fixed<Frac>
         where
             Frac: $leq + Send + Sync + 'static,
@@ -173,7 +197,7 @@ macro_rules! impl_fixed {
             }
             #[inline(always)]
             fn checked_mul(self, rhs: Self) -> Option<Self> {
-                $fixed::checked_mul(self, rhs)
+                $mul(self.to_bits(), rhs.to_bits(), Self::FRAC_NBITS).map(Self::from_bits)
             }
             #[inline(always)]
             fn checked_div(self, rhs: Self) -> Option<Self> {
@@ -203,8 +227,8 @@ macro_rules! impl_fixed {
     };
 }
 
-impl_fixed!(FixedI32, LeEqU32);
-impl_fixed!(FixedI64, LeEqU64);
+impl_fixed!(FixedI32, LeEqU32, mul_i32);
+impl_fixed!(FixedI64, LeEqU64, mul_i64);
 
 /// Report name of a fixed-point format, `"q<int>.<frac>"`, for the formats that have a short
 /// name here; others are reported as `"fixed"`.
@@ -233,6 +257,27 @@ mod tests {
         assert_eq!(<I16F16 as Scalar>::NAME, "q16.16");
         assert_eq!(<I8F24 as Scalar>::NAME, "q8.24");
         assert_eq!(f32::from_f64(1e300), None);
+    }
+
+    #[test]
+    fn fixed_multiplication_rounds_to_nearest_even() {
+        let q = |bits: i32| I16F16::from_bits(bits);
+        // 3 ulp * 0.5 = 1.5 ulp -> 2 (even); 5 * 0.5 = 2.5 -> 2; 7 * 0.5 = 3.5 -> 4
+        let half = q(1 << 15);
+        assert_eq!(Scalar::checked_mul(q(3), half), Some(q(2)));
+        assert_eq!(Scalar::checked_mul(q(5), half), Some(q(2)));
+        assert_eq!(Scalar::checked_mul(q(7), half), Some(q(4)));
+        assert_eq!(Scalar::checked_mul(q(-3), half), Some(q(-2)));
+        assert_eq!(Scalar::checked_mul(q(-7), half), Some(q(-4)));
+        // 0.75 ulp -> 1, 0.25 ulp -> 0, and symmetric
+        assert_eq!(Scalar::checked_mul(q(3), q(1 << 14)), Some(q(1)));
+        assert_eq!(Scalar::checked_mul(q(-3), q(1 << 14)), Some(q(-1)));
+        assert_eq!(Scalar::checked_mul(q(1), q(1 << 14)), Some(q(0)));
+        // exact products are exact; the largest in range fits, one more does not
+        assert_eq!(Scalar::checked_mul(q(3 << 16), q(-5 << 15)), Some(q(-15 << 15)));
+        assert_eq!(Scalar::checked_mul(I16F16::MAX, I16F16::ONE), Some(I16F16::MAX));
+        assert_eq!(Scalar::checked_mul(I16F16::MIN, -I16F16::ONE), None);
+        assert_eq!(Scalar::checked_mul(fixed::types::I32F32::MIN, fixed::types::I32F32::ONE), Some(fixed::types::I32F32::MIN));
     }
 
     #[test]
