@@ -98,11 +98,6 @@ pub enum ConfigError {
         /// The particle.
         particle: usize,
     },
-    /// A fixed-capacity list is full.
-    CapacityExceeded {
-        /// Its capacity.
-        capacity: usize,
-    },
     /// A fixed-point overflow while deriving a quantity (e.g. `1 / mass`) from the configuration.
     Overflow {
         /// Which parameter.
@@ -134,7 +129,6 @@ impl fmt::Display for ConfigError {
                 write!(f, "particle index {particle} out of range for a system of {len} particles")
             }
             Self::SelfSpring { particle } => write!(f, "spring connects particle {particle} to itself"),
-            Self::CapacityExceeded { capacity } => write!(f, "capacity of {capacity} elements exceeded"),
             Self::Overflow { parameter, index } => {
                 write!(f, "fixed-point overflow deriving a value from the {parameter}")?;
                 if let Some(i) = index {

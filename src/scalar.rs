@@ -77,7 +77,7 @@ pub trait Scalar:
     fn checked_neg(self) -> Option<Self>;
     /// Square root; `None` for negative input. Floats: NaN input gives `Some(NaN)`. With the
     /// `micromath` feature, `f32` uses micromath's bit-manipulation approximation (relative error
-    /// up to about 3.5 %, see the README); otherwise the correctly rounded `libm` result.
+    /// up to 6.1 %, see the README); otherwise the correctly rounded `libm` result.
     /// Fixed-point: exact floor of the true root.
     fn checked_sqrt(self) -> Option<Self>;
     /// `false` for infinities and NaN; always `true` for fixed-point.

@@ -16,7 +16,8 @@ fn eval2<S: Scalar, F: Force<S, 2>>(force: &F, x: [[f64; 2]; 2], v: [[f64; 2]; 2
 
 /// Table of spring forces: (L, b, c, x_a, x_b, v_a, v_b, expected f_a), computed by hand.
 fn spring_vectors<S: Scalar>(tol: f64) {
-    let table: [(f64, f64, f64, [f64; 2], [f64; 2], [f64; 2], [f64; 2], [f64; 2]); 6] = [
+    type Row = (f64, f64, f64, [f64; 2], [f64; 2], [f64; 2], [f64; 2], [f64; 2]);
+    let table: [Row; 6] = [
         // zero rest length: f_a = -k d
         (0.0, 0.0, 0.0, [1.0, 2.0], [0.0, 0.0], [0.0; 2], [0.0; 2], [-2.0, -4.0]),
         // rest length 1 along x, stretched to 3: -k (3 - 1) = -4

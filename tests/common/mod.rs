@@ -13,6 +13,9 @@ pub fn to_f64<S: Scalar, const D: usize>(v: [S; D]) -> [f64; D] {
     v.map(Scalar::to_f64)
 }
 
+/// Final positions and velocities of `N` particles in `D` dimensions, in f64.
+pub type Trajectory<const N: usize, const D: usize> = ([[f64; D]; N], [[f64; D]; N]);
+
 /// Runs `N` independent anchored oscillators (`m x'' = -k x - b x'` per axis, anchor at the
 /// origin) for `steps` steps of `dt`, returning positions and velocities in `f64`.
 pub fn run_oscillators<S: Scalar, I: Integrator<S, D>, const N: usize, const D: usize>(
@@ -22,7 +25,7 @@ pub fn run_oscillators<S: Scalar, I: Integrator<S, D>, const N: usize, const D: 
     v0: [[f64; D]; N],
     dt: f64,
     steps: usize,
-) -> Result<([[f64; D]; N], [[f64; D]; N]), StepError> {
+) -> Result<Trajectory<N, D>, StepError> {
     let mut index = 0;
     let particles = x0.map(|x| {
         let p = Particle::free(x.map(s::<S>), v0[index].map(s::<S>), s(m)).unwrap();
