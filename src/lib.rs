@@ -66,3 +66,8 @@ pub use integrate::{ForwardEuler, Integrator, Workspace};
 pub use particle::Particle;
 pub use scalar::Scalar;
 pub use system::System;
+
+/// The README's examples, compiled and run as doc-tests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
