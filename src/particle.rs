@@ -97,7 +97,9 @@ pub(crate) fn inverse_mass<S: Scalar>(mass: S, index: usize) -> Result<S, Config
 /// Re-labels an element-less error with the particle's index.
 pub(crate) fn at_index(err: ConfigError, i: usize) -> ConfigError {
     match err {
-        ConfigError::InvalidParameter { parameter, index: None } => ConfigError::InvalidParameter { parameter, index: Some(i) },
+        ConfigError::InvalidParameter { parameter, index: None } => {
+            ConfigError::InvalidParameter { parameter, index: Some(i) }
+        }
         other => other,
     }
 }

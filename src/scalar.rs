@@ -277,7 +277,10 @@ mod tests {
         assert_eq!(Scalar::checked_mul(q(3 << 16), q(-5 << 15)), Some(q(-15 << 15)));
         assert_eq!(Scalar::checked_mul(I16F16::MAX, I16F16::ONE), Some(I16F16::MAX));
         assert_eq!(Scalar::checked_mul(I16F16::MIN, -I16F16::ONE), None);
-        assert_eq!(Scalar::checked_mul(fixed::types::I32F32::MIN, fixed::types::I32F32::ONE), Some(fixed::types::I32F32::MIN));
+        assert_eq!(
+            Scalar::checked_mul(fixed::types::I32F32::MIN, fixed::types::I32F32::ONE),
+            Some(fixed::types::I32F32::MIN)
+        );
     }
 
     #[test]

@@ -120,7 +120,12 @@ macro_rules! system_api {
         /// [`AdvanceError`] with the failing sub-step; the state is the one after the last
         /// successful sub-step (each sub-step is atomic). Zero sub-steps, or a frame that is
         /// not finite and positive, fail with [`StepError::InvalidTimeStep`] before any change.
-        pub fn advance<I: Integrator<S, D>>(&mut self, integrator: &mut I, frame: S, substeps: u32) -> Result<(), AdvanceError> {
+        pub fn advance<I: Integrator<S, D>>(
+            &mut self,
+            integrator: &mut I,
+            frame: S,
+            substeps: u32,
+        ) -> Result<(), AdvanceError> {
             let dt = crate::system::substep(frame, substeps).map_err(|error| AdvanceError { completed: 0, error })?;
             for completed in 0..substeps {
                 self.step(integrator, dt).map_err(|error| AdvanceError { completed, error })?;
@@ -237,7 +242,6 @@ impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize> System<S, F, N, 
             scratch: [[[S::ZERO; D]; N]; 1],
         })
     }
-
 }
 
 impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize, const K: usize> System<S, F, N, D, K> {
@@ -291,7 +295,6 @@ impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize, const K: usize> 
 pub(crate) fn check_dt<S: Scalar>(dt: S) -> Result<(), StepError> {
     if dt.is_finite() && dt > S::ZERO { Ok(()) } else { Err(StepError::InvalidTimeStep) }
 }
-
 
 /// `frame / substeps`, validated.
 pub(crate) fn substep<S: Scalar>(frame: S, substeps: u32) -> Result<S, StepError> {

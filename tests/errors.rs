@@ -5,8 +5,8 @@ mod common;
 use common::s;
 use fixed::types::{I8F24, I16F16};
 use mote::{
-    AdvanceError, AnchorSpring, ConfigError, Drag, ForwardEuler, Gravity, Parameter, Particle, Scalar, Spring, StepError,
-    System,
+    AdvanceError, AnchorSpring, ConfigError, Drag, ForwardEuler, Gravity, Parameter, Particle, Scalar, Spring,
+    StepError, System,
 };
 
 fn bits<S: Scalar, const D: usize>(v: &[[S; D]]) -> Vec<u64> {
@@ -23,10 +23,16 @@ fn bad_masses_are_rejected() {
         assert_eq!(Particle::free([0.0], [0.0], m), Err(invalid(Parameter::Mass, None)), "{m}");
     }
     assert_eq!(Particle::free([0.0_f32], [0.0], -0.0), Err(invalid(Parameter::Mass, None)));
-    assert_eq!(Particle::<I16F16, 1>::free([I16F16::ZERO], [I16F16::ZERO], -I16F16::ONE), Err(invalid(Parameter::Mass, None)));
+    assert_eq!(
+        Particle::<I16F16, 1>::free([I16F16::ZERO], [I16F16::ZERO], -I16F16::ONE),
+        Err(invalid(Parameter::Mass, None))
+    );
     // 1 / mass must fit the fixed-point format: 1 / 2^-16 = 65536 > Q16.16's max
     let tiny = Particle::free([I16F16::ZERO], [I16F16::ZERO], I16F16::DELTA).unwrap();
-    assert_eq!(System::new([tiny], ()).err(), Some(ConfigError::Overflow { parameter: Parameter::Mass, index: Some(0) }));
+    assert_eq!(
+        System::new([tiny], ()).err(),
+        Some(ConfigError::Overflow { parameter: Parameter::Mass, index: Some(0) })
+    );
     let tiny = Particle::free([I8F24::ZERO], [I8F24::ZERO], I8F24::from_bits(1 << 16)).unwrap();
     assert!(System::new([tiny], ()).is_err());
 }
@@ -72,8 +78,11 @@ fn indices_are_validated_when_the_system_is_built() {
 
 /// A lone oscillator in `S`, for the step-error cases.
 fn oscillator<S: Scalar>(x: f64, k: f64) -> System<S, [AnchorSpring<S, 1>; 1], 1, 1> {
-    System::new([Particle::free([s(x)], [s(0.25)], S::ONE).unwrap()], [AnchorSpring::new(0, [S::ZERO], s(k), S::ZERO).unwrap()])
-        .unwrap()
+    System::new(
+        [Particle::free([s(x)], [s(0.25)], S::ONE).unwrap()],
+        [AnchorSpring::new(0, [S::ZERO], s(k), S::ZERO).unwrap()],
+    )
+    .unwrap()
 }
 
 fn bad_time_steps_change_nothing<S: Scalar>(_: ()) {
@@ -86,9 +95,15 @@ fn bad_time_steps_change_nothing<S: Scalar>(_: ()) {
     }
     for dt in bad {
         assert_eq!(sys.step(&mut ForwardEuler, dt), Err(StepError::InvalidTimeStep), "{dt}");
-        assert_eq!(sys.advance(&mut ForwardEuler, dt, 3), Err(AdvanceError { completed: 0, error: StepError::InvalidTimeStep }));
+        assert_eq!(
+            sys.advance(&mut ForwardEuler, dt, 3),
+            Err(AdvanceError { completed: 0, error: StepError::InvalidTimeStep })
+        );
     }
-    assert_eq!(sys.advance(&mut ForwardEuler, S::ONE, 0), Err(AdvanceError { completed: 0, error: StepError::InvalidTimeStep }));
+    assert_eq!(
+        sys.advance(&mut ForwardEuler, S::ONE, 0),
+        Err(AdvanceError { completed: 0, error: StepError::InvalidTimeStep })
+    );
     assert_eq!((bits(sys.positions()), bits(sys.velocities())), (x, v));
 }
 per_scalar!(bad_time_steps_change_nothing { f32: f32 => (), f64: f64 => (), q16_16: I16F16 => () });
@@ -150,7 +165,11 @@ per_scalar!(overflow_is_reported_and_state_kept { q16_16: I16F16 => (), q8_24: I
 #[test]
 fn a_force_made_inconsistent_after_building_fails_without_panicking() {
     let particles = [Particle::free([0.0], [1.0], 1.0).unwrap(), Particle::free([1.0], [0.0], 1.0).unwrap()];
-    let mut sys = System::new(particles, heapless::Vec::<Spring<f64>, 4>::from_slice(&[Spring::new(0, 1, 1.0).unwrap()]).unwrap()).unwrap();
+    let mut sys = System::new(
+        particles,
+        heapless::Vec::<Spring<f64>, 4>::from_slice(&[Spring::new(0, 1, 1.0).unwrap()]).unwrap(),
+    )
+    .unwrap();
     sys.forces_mut().push(Spring::new(1, 9, 1.0).unwrap()).unwrap();
     let before = (bits(sys.positions()), bits(sys.velocities()));
     assert_eq!(sys.step(&mut ForwardEuler, 0.1), Err(StepError::ParticleOutOfRange { particle: 9 }));
@@ -178,7 +197,10 @@ fn messages_are_clear() {
         (Box::new(ConfigError::SelfSpring { particle: 2 }), "spring connects particle 2 to itself"),
         (Box::new(StepError::NonFinite { particle: 7 }), "particle 7 diverged: position or velocity not finite"),
         (Box::new(StepError::InvalidTimeStep), "time step must be finite and greater than zero"),
-        (Box::new(ConfigError::Unrepresentable { parameter: Parameter::Mass }), "mass cannot be represented in the chosen scalar type"),
+        (
+            Box::new(ConfigError::Unrepresentable { parameter: Parameter::Mass }),
+            "mass cannot be represented in the chosen scalar type",
+        ),
     ];
     for (err, text) in table {
         assert_eq!(err.to_string(), text);

@@ -65,7 +65,8 @@ fn forces_compose_by_tuple() {
 
 /// A free spring pair conserves momentum to rounding, and with damping loses energy.
 fn spring_pair_momentum_and_energy<S: Scalar>(momentum_tol: f64) {
-    let spring = Spring::new(0, 1, s::<S>(3.0)).unwrap().with_rest_length(s(0.5)).unwrap().with_damping(s(0.3)).unwrap();
+    let spring =
+        Spring::new(0, 1, s::<S>(3.0)).unwrap().with_rest_length(s(0.5)).unwrap().with_damping(s(0.3)).unwrap();
     let particles = [
         Particle::free([s(0.0), s(0.0), s(0.0)], [s(0.5), s(-0.25), s(0.125)], s(2.0)).unwrap(),
         Particle::free([s(1.0), s(0.5), s(-0.25)], [s(-0.25), s(0.5), s(0.0)], s(1.0)).unwrap(),
@@ -103,7 +104,8 @@ per_scalar!(spring_pair_momentum_and_energy {
 /// With equal masses, fixed-point momentum is conserved exactly: the spring's forces are exact
 /// negatives and the round-half-even product is symmetric, so the velocity changes cancel.
 fn equal_masses_conserve_fixed_point_momentum_exactly<S: Scalar>(steps: usize) {
-    let spring = Spring::new(0, 1, s::<S>(3.0)).unwrap().with_rest_length(s(0.5)).unwrap().with_damping(s(0.3)).unwrap();
+    let spring =
+        Spring::new(0, 1, s::<S>(3.0)).unwrap().with_rest_length(s(0.5)).unwrap().with_damping(s(0.3)).unwrap();
     let particles = [
         Particle::free([s(0.0), s(0.0)], [s(0.5), s(-0.25)], S::ONE).unwrap(),
         Particle::free([s(1.0), s(0.5)], [s(-0.25), s(0.5)], S::ONE).unwrap(),
@@ -143,7 +145,9 @@ fn pinned_particles_stay_and_can_be_moved() {
 
 #[test]
 fn anchors_move_for_prescribed_motion() {
-    let mut sys = System::new([Particle::free([0.0_f64], [0.0], 1.0).unwrap()], [AnchorSpring::new(0, [0.0], 1.0, 0.0).unwrap()]).unwrap();
+    let mut sys =
+        System::new([Particle::free([0.0_f64], [0.0], 1.0).unwrap()], [AnchorSpring::new(0, [0.0], 1.0, 0.0).unwrap()])
+            .unwrap();
     sys.forces_mut()[0].set_anchor([2.0]).unwrap();
     sys.step(&mut ForwardEuler, 0.5).unwrap();
     assert_eq!(sys.velocity(0), Some([1.0]));
@@ -155,7 +159,8 @@ fn anchors_move_for_prescribed_motion() {
 fn energy_split_by_force() {
     let springs = [Spring::new(0, 1, 2.0).unwrap()];
     let gravity = Gravity::new([0.0, -10.0]).unwrap();
-    let particles = [Particle::free([0.0, 1.0], [1.0, 0.0], 1.0).unwrap(), Particle::free([0.0, 3.0], [0.0, 0.0], 3.0).unwrap()];
+    let particles =
+        [Particle::free([0.0, 1.0], [1.0, 0.0], 1.0).unwrap(), Particle::free([0.0, 3.0], [0.0, 0.0], 3.0).unwrap()];
     let sys = System::new(particles, (springs, gravity)).unwrap();
     assert_eq!(sys.potential_energy_of(&sys.forces().0), Ok(4.0));
     assert_eq!(sys.potential_energy_of(&sys.forces().1), Ok(10.0 + 90.0));

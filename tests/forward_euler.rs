@@ -142,7 +142,8 @@ fn dims_and_many_particles<S: Scalar>(tolerance: f64) {
         for p in 0..N {
             for d in 0..D {
                 let (lx, lv) =
-                    run_oscillators::<S, _, 1, 1>(&mut ForwardEuler, (m, k, b), [[x0[p][d]]], [[v0[p][d]]], dt, 256).unwrap();
+                    run_oscillators::<S, _, 1, 1>(&mut ForwardEuler, (m, k, b), [[x0[p][d]]], [[v0[p][d]]], dt, 256)
+                        .unwrap();
                 assert_eq!((x[p][d].to_bits(), v[p][d].to_bits()), (lx[0][0].to_bits(), lv[0][0].to_bits()));
                 let exact = osc.state_at(x0[p][d], v0[p][d], 1.0);
                 let err = (x[p][d] - exact.position).abs().max((v[p][d] - exact.velocity).abs());

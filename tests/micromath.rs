@@ -30,7 +30,8 @@ fn sqrt_error_is_within_the_documented_bound() {
 #[test]
 fn rest_length_spring_settles_within_the_sqrt_error() {
     let spring = Spring::new(0, 1, 10.0_f32).unwrap().with_rest_length(1.5).unwrap().with_damping(0.5).unwrap();
-    let particles = [Particle::free([0.0, 0.0], [0.0; 2], 1.0).unwrap(), Particle::free([2.5, 0.5], [0.0; 2], 1.0).unwrap()];
+    let particles =
+        [Particle::free([0.0, 0.0], [0.0; 2], 1.0).unwrap(), Particle::free([2.5, 0.5], [0.0; 2], 1.0).unwrap()];
     let mut sys = System::new(particles, [spring]).unwrap();
     for _ in 0..20_000 {
         sys.step(&mut ForwardEuler, 0.001).unwrap();

@@ -51,16 +51,21 @@ fn build_and_step<S: Scalar>() {
         let (i, j) = (id / SIDE, id % SIDE);
         let x = [S::from_f64(i as f64 * 0.1).unwrap(), S::from_f64(j as f64 * 0.1).unwrap()];
         if i + 1 < SIDE {
-            springs.push(Spring::new(id, id + SIDE, one).unwrap().with_rest_length(S::from_f64(0.1).unwrap()).unwrap()).unwrap();
+            springs
+                .push(Spring::new(id, id + SIDE, one).unwrap().with_rest_length(S::from_f64(0.1).unwrap()).unwrap())
+                .unwrap();
         }
         if j + 1 < SIDE {
-            springs.push(Spring::new(id, id + 1, one).unwrap().with_damping(S::from_f64(0.2).unwrap()).unwrap()).unwrap();
+            springs
+                .push(Spring::new(id, id + 1, one).unwrap().with_damping(S::from_f64(0.2).unwrap()).unwrap())
+                .unwrap();
         }
         if i == 0 { Particle::pinned(x, [S::ZERO; 2]).unwrap() } else { Particle::free(x, [S::ZERO; 2], one).unwrap() }
     });
     let anchors = [AnchorSpring::new(SIDE * SIDE - 1, [S::ZERO; 2], one, S::ZERO).unwrap()];
     let gravity = Gravity::new([S::ZERO, S::from_f64(-1.0).unwrap()]).unwrap();
-    let mut sys = System::new(particles, (springs, anchors, gravity, Drag::new(S::from_f64(0.01).unwrap()).unwrap())).unwrap();
+    let mut sys =
+        System::new(particles, (springs, anchors, gravity, Drag::new(S::from_f64(0.01).unwrap()).unwrap())).unwrap();
     for _ in 0..100 {
         sys.step(&mut ForwardEuler, dt).unwrap();
     }

@@ -30,8 +30,22 @@ fn value() -> impl Strategy<Value = f64> {
 fn case() -> impl Strategy<Value = Case> {
     let particle = ([value(), value()], [value(), value()], prop::option::weighted(0.8, 0.01..10.0f64));
     let spring = (0..10usize, 0..10usize, 0.0..1e3f64, 0.0..2.0f64, 0.0..5.0f64, 0.0..5.0f64);
-    (prop::collection::vec(particle, 1..9), prop::collection::vec(spring, 0..16), [value(), value()], 0.0..2.0f64, 1e-4..0.5f64, 1..50usize)
-        .prop_map(|(particles, springs, gravity, drag, dt, steps)| Case { particles, springs, gravity, drag, dt, steps })
+    (
+        prop::collection::vec(particle, 1..9),
+        prop::collection::vec(spring, 0..16),
+        [value(), value()],
+        0.0..2.0f64,
+        1e-4..0.5f64,
+        1..50usize,
+    )
+        .prop_map(|(particles, springs, gravity, drag, dt, steps)| Case {
+            particles,
+            springs,
+            gravity,
+            drag,
+            dt,
+            steps,
+        })
 }
 
 type Forces<S> = (Vec<Spring<S>>, Vec<AnchorSpring<S, 2>>, Gravity<S, 2>, Drag<S>);
@@ -54,7 +68,14 @@ fn build<S: Scalar>(c: &Case) -> Option<DynSystem<S, Forces<S>, 2>> {
         // their rejection is tested in tests/errors.rs.
         let (a, b) = if a == 9 { (a, b) } else { (a % particles.len(), b % particles.len()) };
         let Ok(s) = Spring::new(a, b, S::from_f64(k)?) else { continue };
-        springs.push(s.with_rest_length(S::from_f64(l)?).ok()?.with_damping(S::from_f64(damp)?).ok()?.with_axial_damping(S::from_f64(axial)?).ok()?);
+        springs.push(
+            s.with_rest_length(S::from_f64(l)?)
+                .ok()?
+                .with_damping(S::from_f64(damp)?)
+                .ok()?
+                .with_axial_damping(S::from_f64(axial)?)
+                .ok()?,
+        );
     }
     let anchors = vec![AnchorSpring::new(0, [S::ZERO; 2], S::ONE, S::ZERO).ok()?];
     let forces = (springs, anchors, Gravity::new(v2(c.gravity)?).ok()?, Drag::new(S::from_f64(c.drag)?).ok()?);

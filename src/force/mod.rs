@@ -41,10 +41,10 @@ mod gravity;
 mod spring;
 
 pub use anchor::AnchorSpring;
+pub(crate) use anchor::half;
 pub use drag::Drag;
 pub use gravity::Gravity;
 pub use spring::Spring;
-pub(crate) use anchor::half;
 
 use crate::{ConfigError, Scalar, StepError};
 
@@ -234,7 +234,11 @@ pub(crate) fn read<T: Copy>(items: &[T], i: usize) -> Result<T, StepError> {
 }
 
 /// Checks a force parameter: finite and not negative.
-pub(crate) fn non_negative<S: Scalar>(value: S, parameter: crate::Parameter, index: Option<usize>) -> Result<S, ConfigError> {
+pub(crate) fn non_negative<S: Scalar>(
+    value: S,
+    parameter: crate::Parameter,
+    index: Option<usize>,
+) -> Result<S, ConfigError> {
     if value.is_finite() && value >= S::ZERO {
         Ok(value)
     } else {

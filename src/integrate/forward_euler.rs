@@ -46,7 +46,8 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ForwardEuler {
 
         // Pass 1: new velocities into `f`; check every new value before touching the state.
         let mut finite = true;
-        for (i, (((fi, x), v), &w)) in f.iter_mut().zip(position.iter()).zip(velocity.iter()).zip(inv_mass).enumerate() {
+        for (i, (((fi, x), v), &w)) in f.iter_mut().zip(position.iter()).zip(velocity.iter()).zip(inv_mass).enumerate()
+        {
             let e = StepError::Overflow { particle: Some(i) };
             let h = dt.checked_mul(w).ok_or(e)?;
             let nv = add_scaled(*v, h, *fi).ok_or(e)?;
@@ -72,7 +73,8 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ForwardEuler {
 
 /// The first particle with a non-finite new velocity or position.
 fn first_bad<S: Scalar, const D: usize>(nv: &[[S; D]], x: &[[S; D]], v: &[[S; D]], dt: S) -> Option<usize> {
-    nv.iter().zip(x).zip(v).position(|((nv, x), v)| {
-        !is_finite(nv) || add_scaled(*x, dt, *v).is_none_or(|nx| !is_finite(&nx))
-    })
+    nv.iter()
+        .zip(x)
+        .zip(v)
+        .position(|((nv, x), v)| !is_finite(nv) || add_scaled(*x, dt, *v).is_none_or(|nx| !is_finite(&nx)))
 }

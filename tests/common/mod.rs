@@ -57,11 +57,8 @@ pub fn observed_orders(errors: &[f64]) -> Vec<f64> {
 }
 
 /// The regimes used throughout: (name, (m, k, b)).
-pub const REGIMES: [(&str, (f64, f64, f64)); 3] = [
-    ("underdamped", (1.0, 4.0, 0.4)),
-    ("critical", (1.0, 4.0, 4.0)),
-    ("overdamped", (1.0, 4.0, 10.0)),
-];
+pub const REGIMES: [(&str, (f64, f64, f64)); 3] =
+    [("underdamped", (1.0, 4.0, 0.4)), ("critical", (1.0, 4.0, 4.0)), ("overdamped", (1.0, 4.0, 10.0))];
 
 /// Generates one `#[test]` per scalar type for a generic test body `fn body<S: Scalar>(arg)`.
 #[macro_export]
@@ -83,7 +80,13 @@ macro_rules! per_scalar {
 /// The seed's lattice (latticeMeshElasticityTest2): `n x n` nodes at spacing `dx` in the
 /// z = 0 plane, node id `i * n + j`, boundary pinned, zero-rest-length springs of stiffness `k`
 /// and relative damping `b` to the 4 neighbours, the 3 x 3 centre block lifted by `lift` in z.
-pub fn seed_lattice<S: Scalar>(n: usize, dx: f64, k: f64, b: f64, lift: f64) -> (Vec<Particle<S, 3>>, Vec<mote::Spring<S>>) {
+pub fn seed_lattice<S: Scalar>(
+    n: usize,
+    dx: f64,
+    k: f64,
+    b: f64,
+    lift: f64,
+) -> (Vec<Particle<S, 3>>, Vec<mote::Spring<S>>) {
     let mut particles = Vec::with_capacity(n * n);
     let c = n / 2;
     for i in 0..n {
@@ -91,7 +94,10 @@ pub fn seed_lattice<S: Scalar>(n: usize, dx: f64, k: f64, b: f64, lift: f64) -> 
             let z = if i.abs_diff(c) <= 1 && j.abs_diff(c) <= 1 { lift } else { 0.0 };
             let x = [s(i as f64 * dx), s(j as f64 * dx), s(z)];
             let boundary = i == 0 || j == 0 || i == n - 1 || j == n - 1;
-            particles.push(if boundary { Particle::pinned(x, [S::ZERO; 3]) } else { Particle::free(x, [S::ZERO; 3], S::ONE) }.unwrap());
+            particles.push(
+                if boundary { Particle::pinned(x, [S::ZERO; 3]) } else { Particle::free(x, [S::ZERO; 3], S::ONE) }
+                    .unwrap(),
+            );
         }
     }
     let mut springs = Vec::new();
