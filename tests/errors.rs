@@ -108,23 +108,25 @@ fn bad_time_steps_change_nothing<S: Scalar>(_: ()) {
 }
 per_scalar!(bad_time_steps_change_nothing { f32: f32 => (), f64: f64 => (), q16_16: I16F16 => () });
 
+/// Steps with dt = 1 until a step fails (at most `limit` steps), checking that the failed step
+/// left the state unchanged; returns the successful steps and the error.
+fn step_until_error<S: Scalar>(sys: &mut System<S, [AnchorSpring<S, 1>; 1], 1, 1>, limit: usize) -> (usize, StepError) {
+    for steps in 0..limit {
+        let before = (bits(sys.positions()), bits(sys.velocities()));
+        if let Err(e) = sys.step(&mut ForwardEuler, S::ONE) {
+            assert_eq!((bits(sys.positions()), bits(sys.velocities())), before);
+            return (steps, e);
+        }
+    }
+    panic!("no error within {limit} steps");
+}
+
 /// A diverging float system is reported as NonFinite at the step that would produce an infinity,
 /// with the state of the step before, not left as NaN.
 fn divergence_is_reported_and_state_kept<S: Scalar>(_: ()) {
     // k = 1e3, dt = 1: |x| grows ~1e3 per step until it overflows the format.
     let mut sys = oscillator::<S>(1.0, 1e3);
-    let mut steps = 0;
-    let err = loop {
-        let before = (bits(sys.positions()), bits(sys.velocities()));
-        match sys.step(&mut ForwardEuler, S::ONE) {
-            Ok(()) => steps += 1,
-            Err(e) => {
-                assert_eq!((bits(sys.positions()), bits(sys.velocities())), before);
-                break e;
-            }
-        }
-        assert!(steps < 1000, "never diverged");
-    };
+    let (steps, err) = step_until_error(&mut sys, 1000);
     assert_eq!(err, StepError::NonFinite { particle: 0 });
     assert!(sys.positions()[0][0].is_finite() && sys.velocities()[0][0].is_finite());
     println!("{} diverged after {steps} steps", S::NAME);
@@ -134,19 +136,7 @@ per_scalar!(divergence_is_reported_and_state_kept { f32: f32 => (), f64: f64 => 
 /// Fixed-point overflow is reported, never wrapped, and the state is kept.
 fn overflow_is_reported_and_state_kept<S: Scalar>(_: ()) {
     let mut sys = oscillator::<S>(1.0, 10.0);
-    let mut steps = 0;
-    let err = loop {
-        let before = (bits(sys.positions()), bits(sys.velocities()));
-        match sys.step(&mut ForwardEuler, S::ONE) {
-            Ok(()) => steps += 1,
-            Err(e) => {
-                assert_eq!((bits(sys.positions()), bits(sys.velocities())), before);
-                break e;
-            }
-        }
-        // never wrapped: Forward Euler's amplitude grows monotonically here
-        assert!(steps < 100);
-    };
+    let (steps, err) = step_until_error(&mut sys, 100);
     assert_eq!(err, StepError::Overflow { particle: Some(0) });
     // In f64, the failing step's intermediate values (k x, x + dt v, v - dt k x) leave the
     // format's range, and those of every earlier step fit: overflow was detected where it
