@@ -175,6 +175,11 @@ pub enum StepError {
         /// The index found.
         particle: usize,
     },
+    /// An implicit integrator's Newton iteration did not reach its tolerance within its cap.
+    NotConverged {
+        /// Newton iterations done.
+        iterations: u32,
+    },
     /// The scratch memory given to the integrator is smaller than it needs.
     ScratchTooSmall {
         /// Buffers of one vector per particle that the integrator needs.
@@ -194,6 +199,9 @@ impl fmt::Display for StepError {
             Self::Overflow { particle: Some(p) } => write!(f, "fixed-point overflow at particle {p}"),
             Self::Overflow { particle: None } => f.write_str("fixed-point overflow"),
             Self::ParticleOutOfRange { particle } => write!(f, "force refers to missing particle {particle}"),
+            Self::NotConverged { iterations } => {
+                write!(f, "implicit solve did not converge in {iterations} Newton iterations")
+            }
             Self::ScratchTooSmall { needed, available } => {
                 write!(f, "integrator needs {needed} scratch buffers, {available} available")
             }

@@ -61,6 +61,9 @@ pub trait Scalar:
     const NAME: &'static str;
     /// `true` for fixed-point types (exact, deterministic, range-limited arithmetic).
     const IS_FIXED: bool;
+    /// The resolution at 1: the distance from 1 to the next larger value (`f32::EPSILON`,
+    /// `f64::EPSILON`, or one step of the fixed-point format).
+    const EPSILON: Self;
 
     /// `self + rhs`; `None` on fixed-point overflow. Floats always return `Some`.
     fn checked_add(self, rhs: Self) -> Option<Self>;
@@ -102,6 +105,7 @@ macro_rules! impl_float {
             const ONE: Self = 1.0;
             const NAME: &'static str = $name;
             const IS_FIXED: bool = false;
+            const EPSILON: Self = <$t>::EPSILON;
 
             #[inline(always)]
             fn checked_add(self, rhs: Self) -> Option<Self> {
@@ -186,6 +190,7 @@ macro_rules! impl_fixed {
             };
             const NAME: &'static str = fixed_name(Self::INT_NBITS, Self::FRAC_NBITS);
             const IS_FIXED: bool = true;
+            const EPSILON: Self = Self::DELTA;
 
             #[inline(always)]
             fn checked_add(self, rhs: Self) -> Option<Self> {

@@ -1,6 +1,6 @@
 //! The seed's Hookean spring from one particle to a fixed point.
 
-use super::{Element, State, non_negative, overflow, read, slot};
+use super::{Derivative, Element, State, add_row, non_negative, overflow, read, slot};
 use crate::vector::{add, dot, scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
@@ -116,6 +116,36 @@ impl<S: Scalar, const D: usize> Element<S, D> for AnchorSpring<S, D> {
         let e = overflow(i);
         let d = sub(read(state.position, i)?, self.anchor).ok_or(e)?;
         half(self.stiffness.checked_mul(dot(d, d).ok_or(e)?).ok_or(e)?).ok_or(e)
+    }
+
+    fn jacobian_product(
+        &self,
+        _: &State<'_, S, D>,
+        cx: S,
+        cv: S,
+        w: &[[S; D]],
+        out: &mut [[S; D]],
+    ) -> Result<(), StepError> {
+        // df/dx = -k I, df/dv = -b I
+        let i = self.particle;
+        let e = overflow(i);
+        let c = cx.checked_mul(self.stiffness).ok_or(e)?.checked_add(cv.checked_mul(self.damping).ok_or(e)?).ok_or(e)?;
+        let wi = read(w, i)?;
+        let o = slot(out, i)?;
+        *o = sub(*o, scale(c, wi).ok_or(e)?).ok_or(e)?;
+        Ok(())
+    }
+
+    fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
+        let value = match derivative {
+            Derivative::Position => self.stiffness,
+            Derivative::Velocity => self.damping,
+        };
+        add_row(rows, state.mass, self.particle, value)
+    }
+
+    fn damping_ratio(&self) -> Option<f64> {
+        (self.stiffness > S::ZERO).then(|| self.damping.to_f64() / self.stiffness.to_f64())
     }
 }
 

@@ -1,6 +1,6 @@
 //! Linear drag.
 
-use super::{Force, State, non_negative, overflow};
+use super::{Derivative, Force, State, add_row, non_negative, overflow};
 use crate::vector::{scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
@@ -42,6 +42,31 @@ impl<S: Scalar, const D: usize> Force<S, D> for Drag<S> {
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
         for (i, (f, v)) in force.iter_mut().zip(state.velocity).enumerate() {
             *f = sub(*f, scale(self.coefficient, *v).ok_or(overflow(i))?).ok_or(overflow(i))?;
+        }
+        Ok(())
+    }
+
+    fn jacobian_product(
+        &self,
+        _: &State<'_, S, D>,
+        _: S,
+        cv: S,
+        w: &[[S; D]],
+        out: &mut [[S; D]],
+    ) -> Result<(), StepError> {
+        // df/dv = -c I
+        let c = cv.checked_mul(self.coefficient).ok_or(StepError::Overflow { particle: None })?;
+        for (i, (o, w)) in out.iter_mut().zip(w).enumerate() {
+            *o = sub(*o, scale(c, *w).ok_or(overflow(i))?).ok_or(overflow(i))?;
+        }
+        Ok(())
+    }
+
+    fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
+        if derivative == Derivative::Velocity {
+            for i in 0..state.mass.len() {
+                add_row(rows, state.mass, i, self.coefficient)?;
+            }
         }
         Ok(())
     }

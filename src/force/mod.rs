@@ -61,7 +61,21 @@ pub struct State<'a, S, const D: usize> {
     pub mass: &'a [S],
 }
 
+/// Which derivative of a force [`Force::row_bounds`] bounds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Derivative {
+    /// `df/dx`, the stiffness.
+    Position,
+    /// `df/dv`, the damping.
+    Velocity,
+}
+
 /// Something that pushes particles: springs, gravity, drag, or your own.
+///
+/// Only [`accumulate`](Self::accumulate) is required. The other methods serve energy
+/// diagnostics, the implicit integrators (force-Jacobian products) and the stability advisor;
+/// their defaults describe a force with no potential, no Jacobian and no stiffness.
 ///
 /// Implementations must not panic: use `get`/`get_mut` rather than indexing, and checked
 /// [`Scalar`] arithmetic, returning [`StepError::Overflow`] when it fails.
@@ -111,6 +125,61 @@ pub trait Force<S: Scalar, const D: usize> {
         let _ = state;
         Ok(S::ZERO)
     }
+
+    /// Adds `cx (df/dx) w + cv (df/dv) w` to `out`: the force-Jacobian products the implicit
+    /// integrators need (Baraff and Witkin 1998). Built-in springs make `df/dx` negative
+    /// semi-definite (the usual fix: a compressed spring's transverse stiffness is clamped to
+    /// zero) and omit the position derivative of axial damping.
+    ///
+    /// The default adds nothing (a zero Jacobian). The implicit integrators still converge to
+    /// the exact implicit solution, since their Newton residual uses [`accumulate`](Self::accumulate);
+    /// they only need more iterations, and may report non-convergence for a very stiff force.
+    ///
+    /// # Errors
+    ///
+    /// As [`accumulate`](Self::accumulate).
+    fn jacobian_product(
+        &self,
+        state: &State<'_, S, D>,
+        cx: S,
+        cv: S,
+        w: &[[S; D]],
+        out: &mut [[S; D]],
+    ) -> Result<(), StepError> {
+        let _ = (state, cx, cv, w, out);
+        Ok(())
+    }
+
+    /// Adds, for every free particle `i`, a bound on row `i` of the block matrix `df/dx`
+    /// ([`Derivative::Position`]) or `df/dv` ([`Derivative::Velocity`]): the spectral norm of
+    /// the diagonal block plus those of the off-diagonal blocks to other free particles (block
+    /// Gershgorin). Divided by the mass, the largest row bounds the stiffest mode; the stability
+    /// advisor uses it. The default adds nothing: a force that does not implement it is taken as
+    /// non-stiff by the advisor.
+    ///
+    /// # Errors
+    ///
+    /// As [`accumulate`](Self::accumulate).
+    fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
+        let _ = (state, derivative, rows);
+        Ok(())
+    }
+
+    /// The smallest ratio damping / stiffness over the force's stiff elements (`None` when it has
+    /// no stiffness): every mode's damping rate is at least this times its squared frequency,
+    /// which the stability advisor needs for Forward Euler.
+    fn damping_ratio(&self) -> Option<f64> {
+        None
+    }
+}
+
+/// The smaller of two optional ratios.
+pub(crate) fn min_ratio(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, None) => a,
+        (None, b) => b,
+    }
 }
 
 impl<S: Scalar, const D: usize> Force<S, D> for () {
@@ -119,16 +188,39 @@ impl<S: Scalar, const D: usize> Force<S, D> for () {
     }
 }
 
+/// Implements `Force` by delegating every method to `$inner` (an expression of `self`).
+macro_rules! delegate_force {
+    ($self:ident => $inner:expr) => {
+        fn validate(&$self, particles: usize) -> Result<(), ConfigError> {
+            $inner.validate(particles)
+        }
+        fn accumulate(&$self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+            $inner.accumulate(state, force)
+        }
+        fn potential_energy(&$self, state: &State<'_, S, D>) -> Result<S, StepError> {
+            $inner.potential_energy(state)
+        }
+        fn jacobian_product(
+            &$self,
+            state: &State<'_, S, D>,
+            cx: S,
+            cv: S,
+            w: &[[S; D]],
+            out: &mut [[S; D]],
+        ) -> Result<(), StepError> {
+            $inner.jacobian_product(state, cx, cv, w, out)
+        }
+        fn row_bounds(&$self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
+            $inner.row_bounds(state, derivative, rows)
+        }
+        fn damping_ratio(&$self) -> Option<f64> {
+            $inner.damping_ratio()
+        }
+    };
+}
+
 impl<S: Scalar, const D: usize, T: Force<S, D> + ?Sized> Force<S, D> for &T {
-    fn validate(&self, particles: usize) -> Result<(), ConfigError> {
-        (**self).validate(particles)
-    }
-    fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-        (**self).accumulate(state, force)
-    }
-    fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
-        (**self).potential_energy(state)
-    }
+    delegate_force!(self => (**self));
 }
 
 macro_rules! impl_tuple {
@@ -149,6 +241,26 @@ macro_rules! impl_tuple {
                     .ok_or(StepError::Overflow { particle: None })?;)+
                 Ok(total)
             }
+            fn jacobian_product(
+                &self,
+                state: &State<'_, S, D>,
+                cx: S,
+                cv: S,
+                w: &[[S; D]],
+                out: &mut [[S; D]],
+            ) -> Result<(), StepError> {
+                $(self.$idx.jacobian_product(state, cx, cv, w, out)?;)+
+                Ok(())
+            }
+            fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
+                $(self.$idx.row_bounds(state, derivative, rows)?;)+
+                Ok(())
+            }
+            fn damping_ratio(&self) -> Option<f64> {
+                let ratio = None;
+                $(let ratio = min_ratio(ratio, self.$idx.damping_ratio());)+
+                ratio
+            }
         }
     };
 }
@@ -164,7 +276,8 @@ impl_tuple!(A.0, B.1, C.2, E.3, G.4, H.5, I.6, J.7);
 
 /// A force made of a list of elements (springs), each acting on particles by index. Implementing
 /// it for an element type gives `Force` for slices, arrays, `heapless::Vec` and (with `alloc`)
-/// `Vec` of that element, all through the one slice kernel.
+/// `Vec` of that element, all through the one slice kernel. The methods mean what the
+/// [`Force`] methods of the same name mean, for one element.
 pub trait Element<S: Scalar, const D: usize> {
     /// Checks the element's indices against a system of `particles` particles.
     ///
@@ -184,6 +297,27 @@ pub trait Element<S: Scalar, const D: usize> {
     ///
     /// As [`Force::potential_energy`].
     fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError>;
+    /// Adds the element's `cx (df/dx) w + cv (df/dv) w`.
+    ///
+    /// # Errors
+    ///
+    /// As [`Force::jacobian_product`].
+    fn jacobian_product(
+        &self,
+        state: &State<'_, S, D>,
+        cx: S,
+        cv: S,
+        w: &[[S; D]],
+        out: &mut [[S; D]],
+    ) -> Result<(), StepError>;
+    /// Adds the element's block-Gershgorin row bounds.
+    ///
+    /// # Errors
+    ///
+    /// As [`Force::row_bounds`].
+    fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError>;
+    /// The element's damping / stiffness, `None` without stiffness.
+    fn damping_ratio(&self) -> Option<f64>;
 }
 
 impl<S: Scalar, const D: usize, T: Element<S, D>> Force<S, D> for [T] {
@@ -198,28 +332,36 @@ impl<S: Scalar, const D: usize, T: Element<S, D>> Force<S, D> for [T] {
             acc.checked_add(e.potential_energy(state)?).ok_or(StepError::Overflow { particle: None })
         })
     }
+    fn jacobian_product(
+        &self,
+        state: &State<'_, S, D>,
+        cx: S,
+        cv: S,
+        w: &[[S; D]],
+        out: &mut [[S; D]],
+    ) -> Result<(), StepError> {
+        self.iter().try_for_each(|e| e.jacobian_product(state, cx, cv, w, out))
+    }
+    fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
+        self.iter().try_for_each(|e| e.row_bounds(state, derivative, rows))
+    }
+    fn damping_ratio(&self) -> Option<f64> {
+        self.iter().fold(None, |acc, e| min_ratio(acc, e.damping_ratio()))
+    }
 }
 
-macro_rules! impl_list {
-    ($(#[$attr:meta])* [$($gen:tt)*] $ty:ty) => {
-        $(#[$attr])*
-        impl<S: Scalar, const D: usize, T: Element<S, D>, $($gen)*> Force<S, D> for $ty {
-            fn validate(&self, particles: usize) -> Result<(), ConfigError> {
-                self[..].validate(particles)
-            }
-            fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-                self[..].accumulate(state, force)
-            }
-            fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
-                self[..].potential_energy(state)
-            }
-        }
-    };
+impl<S: Scalar, const D: usize, T: Element<S, D>, const M: usize> Force<S, D> for [T; M] {
+    delegate_force!(self => self[..]);
 }
 
-impl_list!([const M: usize] [T; M]);
-impl_list!([const M: usize] heapless::Vec<T, M>);
-impl_list!(#[cfg(feature = "alloc")] [] alloc::vec::Vec<T>);
+impl<S: Scalar, const D: usize, T: Element<S, D>, const M: usize> Force<S, D> for heapless::Vec<T, M> {
+    delegate_force!(self => self[..]);
+}
+
+#[cfg(feature = "alloc")]
+impl<S: Scalar, const D: usize, T: Element<S, D>> Force<S, D> for alloc::vec::Vec<T> {
+    delegate_force!(self => self[..]);
+}
 
 /// `force[i]`, or the typed error a force returns for a missing particle.
 #[inline(always)]
@@ -244,6 +386,15 @@ pub(crate) fn non_negative<S: Scalar>(
     } else {
         Err(ConfigError::InvalidParameter { parameter, index })
     }
+}
+
+/// Adds `value` to `rows[i]` when particle `i` is free (pinned rows are not degrees of freedom).
+pub(crate) fn add_row<S: Scalar>(rows: &mut [S], mass: &[S], i: usize, value: S) -> Result<(), StepError> {
+    if read(mass, i)? != S::ZERO {
+        let r = rows.get_mut(i).ok_or(StepError::ParticleOutOfRange { particle: i })?;
+        *r = r.checked_add(value).ok_or(overflow(i))?;
+    }
+    Ok(())
 }
 
 /// The overflow error of particle `i`.

@@ -1,7 +1,7 @@
 //! Springs between two particles.
 
 use super::anchor::half;
-use super::{Element, State, non_negative, overflow, read, slot};
+use super::{Derivative, Element, State, add_row, non_negative, overflow, read, slot};
 use crate::vector::{add, dot, scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
@@ -153,6 +153,37 @@ impl<S: Scalar> Spring<S> {
         }
         Some(pull)
     }
+
+    /// `-(cx K + cv C) w` for the relative vector `w = w_a - w_b`: the change of `f_a`, with
+    /// `K = k (s I + (1 - s) d d^T / d.d)`, `s = max(0, 1 - L / l)` (clamped: positive
+    /// semi-definite), and `C = b I + c d d^T / d.d`.
+    #[inline]
+    fn jacobian_of_a<const D: usize>(&self, d: [S; D], w: [S; D], cx: S, cv: S) -> Option<[S; D]> {
+        let kx = cx.checked_mul(self.stiffness)?;
+        let bv = cv.checked_mul(self.damping)?;
+        let needs_axis = self.rest_length != S::ZERO || self.axial_damping != S::ZERO;
+        let dd = if needs_axis { dot(d, d)? } else { S::ZERO };
+        // isotropic part coefficient, and coefficient of d (d . w) / d.d
+        let (mut iso, mut axis) = (bv, S::ZERO);
+        if self.rest_length == S::ZERO {
+            iso = iso.checked_add(kx)?;
+        } else if dd != S::ZERO {
+            let l = dd.checked_sqrt()?;
+            let ratio = self.rest_length.checked_div(l)?;
+            let s = if ratio < S::ONE { S::ONE.checked_sub(ratio)? } else { S::ZERO };
+            iso = iso.checked_add(kx.checked_mul(s)?)?;
+            axis = kx.checked_mul(S::ONE.checked_sub(s)?)?;
+        }
+        if dd != S::ZERO {
+            axis = axis.checked_add(cv.checked_mul(self.axial_damping)?)?;
+        }
+        let mut g = scale(iso, w)?;
+        if axis != S::ZERO {
+            let c = axis.checked_mul(dot(d, w)?)?.checked_div(dd)?;
+            g = add(g, scale(c, d)?)?;
+        }
+        Some(g)
+    }
 }
 
 impl<S: Scalar, const D: usize> Element<S, D> for Spring<S> {
@@ -190,5 +221,43 @@ impl<S: Scalar, const D: usize> Element<S, D> for Spring<S> {
             ext.checked_mul(ext).ok_or(e)?
         };
         half(self.stiffness.checked_mul(stretch2).ok_or(e)?).ok_or(e)
+    }
+
+    fn jacobian_product(
+        &self,
+        state: &State<'_, S, D>,
+        cx: S,
+        cv: S,
+        w: &[[S; D]],
+        out: &mut [[S; D]],
+    ) -> Result<(), StepError> {
+        let (a, b) = (self.a, self.b);
+        let e = overflow(a);
+        let d = sub(read(state.position, a)?, read(state.position, b)?).ok_or(e)?;
+        let rel = sub(read(w, a)?, read(w, b)?).ok_or(e)?;
+        let g = self.jacobian_of_a(d, rel, cx, cv).ok_or(e)?;
+        let oa = slot(out, a)?;
+        *oa = sub(*oa, g).ok_or(e)?;
+        let ob = slot(out, b)?;
+        *ob = add(*ob, g).ok_or(overflow(b))?;
+        Ok(())
+    }
+
+    fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
+        // The blocks of K (spectral norm k) and C (at most b + c) sit on both diagonals and,
+        // between two free particles, off the diagonal too.
+        let value = match derivative {
+            Derivative::Position => self.stiffness,
+            Derivative::Velocity => self.damping.checked_add(self.axial_damping).ok_or(overflow(self.a))?,
+        };
+        let free = |i| read(state.mass, i).map(|m| m != S::ZERO);
+        let (fa, fb) = (free(self.a)?, free(self.b)?);
+        let twice = value.checked_add(value).ok_or(overflow(self.a))?;
+        add_row(rows, state.mass, self.a, if fb { twice } else { value })?;
+        add_row(rows, state.mass, self.b, if fa { twice } else { value })
+    }
+
+    fn damping_ratio(&self) -> Option<f64> {
+        (self.stiffness > S::ZERO).then(|| self.damping.to_f64() / self.stiffness.to_f64())
     }
 }

@@ -39,42 +39,56 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ForwardEuler {
     const SCRATCH: usize = 1;
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {
-        let Workspace { position, velocity, mass, inv_mass, scratch } = ws;
-        let n = position.len();
-        let [f] = buffers::<S, D, 1>(scratch, n)?;
-        evaluate(forces, position, velocity, mass, f)?;
-
-        // Pass 1: new velocities into `f`; check every new value before touching the state.
-        let mut finite = true;
-        for (i, (((fi, x), v), &w)) in f.iter_mut().zip(position.iter()).zip(velocity.iter()).zip(inv_mass).enumerate()
-        {
-            let e = StepError::Overflow { particle: Some(i) };
-            let h = dt.checked_mul(w).ok_or(e)?;
-            let nv = add_scaled(*v, h, *fi).ok_or(e)?;
-            let nx = add_scaled(*x, dt, *v).ok_or(e)?;
-            finite &= is_finite(&nv) & is_finite(&nx);
-            *fi = nv;
-        }
-        if !finite {
-            let particle = first_bad(f, position, velocity, dt).unwrap_or(0);
-            return Err(StepError::NonFinite { particle });
-        }
-
-        // Pass 2: commit. Recomputing x + dt v gives the value checked above.
-        for ((x, v), nv) in position.iter_mut().zip(velocity.iter_mut()).zip(f.iter()) {
-            if let Some(nx) = add_scaled(*x, dt, *v) {
-                *x = nx;
-            }
-            *v = *nv;
-        }
-        Ok(())
+        euler::<S, D, F, false>(ws, forces, dt)
     }
 }
 
+/// One Euler step with one scratch buffer: `v' = v + dt f(x, v) / m`, then
+/// `x' = x + dt v` (Forward Euler) or `x' = x + dt v'` (`SYMPLECTIC`).
+pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SYMPLECTIC: bool>(
+    ws: Workspace<'_, S, D>,
+    forces: &F,
+    dt: S,
+) -> Result<(), StepError> {
+    let Workspace { position, velocity, mass, inv_mass, scratch } = ws;
+    let n = position.len();
+    let [f] = buffers::<S, D, 1>(scratch, n)?;
+    evaluate(forces, position, velocity, mass, f)?;
+
+    // Pass 1: new velocities into `f`; check every new value before touching the state.
+    let mut finite = true;
+    for (i, (((fi, x), v), &w)) in f.iter_mut().zip(position.iter()).zip(velocity.iter()).zip(inv_mass).enumerate()
+    {
+        let e = StepError::Overflow { particle: Some(i) };
+        let h = dt.checked_mul(w).ok_or(e)?;
+        let nv = add_scaled(*v, h, *fi).ok_or(e)?;
+        let nx = add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v }).ok_or(e)?;
+        finite &= is_finite(&nv) & is_finite(&nx);
+        *fi = nv;
+    }
+    if !finite {
+        let particle = first_bad::<S, D, SYMPLECTIC>(f, position, velocity, dt).unwrap_or(0);
+        return Err(StepError::NonFinite { particle });
+    }
+
+    // Pass 2: commit. Recomputing x + dt v gives the value checked above.
+    for ((x, v), nv) in position.iter_mut().zip(velocity.iter_mut()).zip(f.iter()) {
+        if let Some(nx) = add_scaled(*x, dt, if SYMPLECTIC { *nv } else { *v }) {
+            *x = nx;
+        }
+        *v = *nv;
+    }
+    Ok(())
+}
+
 /// The first particle with a non-finite new velocity or position.
-fn first_bad<S: Scalar, const D: usize>(nv: &[[S; D]], x: &[[S; D]], v: &[[S; D]], dt: S) -> Option<usize> {
-    nv.iter()
-        .zip(x)
-        .zip(v)
-        .position(|((nv, x), v)| !is_finite(nv) || add_scaled(*x, dt, *v).is_none_or(|nx| !is_finite(&nx)))
+fn first_bad<S: Scalar, const D: usize, const SYMPLECTIC: bool>(
+    nv: &[[S; D]],
+    x: &[[S; D]],
+    v: &[[S; D]],
+    dt: S,
+) -> Option<usize> {
+    nv.iter().zip(x).zip(v).position(|((nv, x), v)| {
+        !is_finite(nv) || add_scaled(*x, dt, if SYMPLECTIC { *nv } else { *v }).is_none_or(|nx| !is_finite(&nx))
+    })
 }

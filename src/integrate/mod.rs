@@ -9,8 +9,20 @@
 //! written back.
 
 mod forward_euler;
+mod heun;
+mod implicit;
+mod midpoint;
+mod rk4;
+mod symplectic_euler;
+mod velocity_verlet;
 
 pub use forward_euler::ForwardEuler;
+pub use heun::Heun;
+pub use implicit::{BackwardEuler, ImplicitMidpoint, SolverSettings};
+pub use midpoint::Midpoint;
+pub use rk4::Rk4;
+pub use symplectic_euler::SymplecticEuler;
+pub use velocity_verlet::VelocityVerlet;
 
 use crate::{Force, Scalar, StepError};
 
@@ -53,6 +65,9 @@ pub trait Integrator<S: Scalar, const D: usize> {
     const NAME: &'static str;
     /// Scratch buffers (each one vector per particle) that a step needs.
     const SCRATCH: usize;
+    /// `true` for A-stable implicit schemes, stable for every `dt` on damped linear systems;
+    /// the stability advisor reports no limit for them.
+    const UNCONDITIONALLY_STABLE: bool = false;
 
     /// Advances the workspace's state by `dt` under `forces`. The caller (the system) has
     /// checked that `dt` is finite and positive.
@@ -93,4 +108,41 @@ pub(crate) fn evaluate<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 ) -> Result<(), StepError> {
     f.fill([S::ZERO; D]);
     forces.accumulate(&crate::State { position, velocity, mass }, f)
+}
+
+/// `x + h v`, the building block of every stage; `None` on fixed-point overflow.
+#[inline(always)]
+pub(crate) fn axpy<S: Scalar, const D: usize>(x: [S; D], h: S, v: [S; D]) -> Option<[S; D]> {
+    crate::vector::add_scaled(x, h, v)
+}
+
+/// `h / 2`.
+#[inline(always)]
+pub(crate) fn halve<S: Scalar>(h: S) -> Result<S, StepError> {
+    crate::force::half(h).ok_or(StepError::Overflow { particle: None })
+}
+
+/// Writes the new state (`nx`, `nv`) after checking that it is finite everywhere; on error
+/// nothing is written.
+pub(crate) fn commit<S: Scalar, const D: usize>(
+    position: &mut [[S; D]],
+    velocity: &mut [[S; D]],
+    nx: &[[S; D]],
+    nv: &[[S; D]],
+) -> Result<(), StepError> {
+    use crate::vector::is_finite;
+    if let Some(particle) = nx.iter().zip(nv).position(|(x, v)| !is_finite(x) || !is_finite(v)) {
+        return Err(StepError::NonFinite { particle });
+    }
+    for ((x, v), (nx, nv)) in position.iter_mut().zip(velocity.iter_mut()).zip(nx.iter().zip(nv)) {
+        *x = *nx;
+        *v = *nv;
+    }
+    Ok(())
+}
+
+/// The overflow error of particle `i`.
+#[inline(always)]
+pub(crate) const fn overflow(i: usize) -> StepError {
+    StepError::Overflow { particle: Some(i) }
 }

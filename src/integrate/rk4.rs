@@ -1,0 +1,95 @@
+//! The classic fourth-order Runge-Kutta method.
+
+use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
+use crate::{Force, Scalar, StepError};
+
+/// Classic fourth-order Runge-Kutta on `Y = (x, v)`, `Y' = (v, f(x, v) / m)`:
+///
+/// ```text
+/// k1 = F(Y_k)   k2 = F(Y_k + dt/2 k1)   k3 = F(Y_k + dt/2 k2)   k4 = F(Y_k + dt k3)
+/// Y_{k+1} = Y_k + dt/6 (k1 + 2 k2 + 2 k3 + k4)
+/// ```
+///
+/// - Order 4.
+/// - Stability: `|1 + z + z^2/2 + z^3/6 + z^4/24| <= 1`, which reaches -2.79 on the real axis
+///   and +-2.83 i on the imaginary axis: undamped oscillations are stable (slowly damped,
+///   numerically) for `w dt < 2.83`.
+/// - Cost: four force evaluations per step.
+/// - Scratch: five buffers, `5 D * size_of::<S>()` bytes per particle.
+///
+/// # Examples
+///
+/// ```
+/// use mote::{AnchorSpring, DampedOscillator, Particle, Rk4, System};
+/// let mut sys = System::new([Particle::free([1.0_f64], [0.0], 1.0)?], [AnchorSpring::new(0, [0.0], 4.0, 0.4)?])?.with_scratch::<5>();
+/// sys.advance(&mut Rk4, 1.0, 100)?;
+/// let exact = DampedOscillator::new(1.0, 4.0, 0.4)?.state_at(1.0, 0.0, 1.0);
+/// assert!((sys.position(0).unwrap()[0] - exact.position).abs() < 1e-9);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Rk4;
+
+impl<S: Scalar, const D: usize> Integrator<S, D> for Rk4 {
+    const NAME: &'static str = "rk4";
+    const SCRATCH: usize = 5;
+
+    fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {
+        let Workspace { position, velocity, mass, inv_mass, scratch } = ws;
+        let [sx, sv, xs, vs, f] = buffers::<S, D, 5>(scratch, position.len())?;
+        let half = halve(dt)?;
+        let two = S::ONE.checked_add(S::ONE).ok_or(StepError::Overflow { particle: None })?;
+        let sixth = dt.checked_div(two.checked_add(two.checked_add(two).ok_or(overflow(0))?).ok_or(overflow(0))?);
+        let sixth = sixth.ok_or(StepError::Overflow { particle: None })?;
+
+        // Stage 1: sums start with k1; stage state Y + dt/2 k1.
+        evaluate(forces, position, velocity, mass, f)?;
+        for (i, ((x, v), ((f, &w), ((sx, sv), (xs, vs))))) in position
+            .iter()
+            .zip(velocity.iter())
+            .zip(f.iter().zip(inv_mass).zip(sx.iter_mut().zip(sv.iter_mut()).zip(xs.iter_mut().zip(vs.iter_mut()))))
+            .enumerate()
+        {
+            let e = overflow(i);
+            let a = crate::vector::scale(w, *f).ok_or(e)?;
+            *sx = *v;
+            *sv = a;
+            *xs = axpy(*x, half, *v).ok_or(e)?;
+            *vs = axpy(*v, half, a).ok_or(e)?;
+        }
+        // Stages 2 and 3: sums += 2 k; next stage state at dt/2 (after 2) and dt (after 3).
+        for h in [half, dt] {
+            evaluate(forces, xs, vs, mass, f)?;
+            for (i, ((x, v), ((f, &w), ((sx, sv), (xs, vs))))) in position
+                .iter()
+                .zip(velocity.iter())
+                .zip(f.iter().zip(inv_mass).zip(sx.iter_mut().zip(sv.iter_mut()).zip(xs.iter_mut().zip(vs.iter_mut()))))
+                .enumerate()
+            {
+                let e = overflow(i);
+                let a = crate::vector::scale(w, *f).ok_or(e)?;
+                *sx = axpy(*sx, two, *vs).ok_or(e)?;
+                *sv = axpy(*sv, two, a).ok_or(e)?;
+                *xs = axpy(*x, h, *vs).ok_or(e)?;
+                *vs = axpy(*v, h, a).ok_or(e)?;
+            }
+        }
+        // Stage 4 and the update.
+        evaluate(forces, xs, vs, mass, f)?;
+        for (i, ((x, v), ((f, &w), ((sx, sv), (xs, vs))))) in position
+            .iter()
+            .zip(velocity.iter())
+            .zip(f.iter().zip(inv_mass).zip(sx.iter().zip(sv.iter()).zip(xs.iter_mut().zip(vs.iter_mut()))))
+            .enumerate()
+        {
+            let e = overflow(i);
+            let a = crate::vector::scale(w, *f).ok_or(e)?;
+            let kx = crate::vector::add(*sx, *vs).ok_or(e)?;
+            let kv = crate::vector::add(*sv, a).ok_or(e)?;
+            *xs = axpy(*x, sixth, kx).ok_or(e)?;
+            *vs = axpy(*v, sixth, kv).ok_or(e)?;
+        }
+        commit(position, velocity, xs, vs)
+    }
+}

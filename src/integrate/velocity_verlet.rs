@@ -1,0 +1,65 @@
+//! Velocity Verlet.
+
+use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
+use crate::{Force, Scalar, StepError};
+
+/// Velocity Verlet: the position from a Taylor step, the velocity from the average of the
+/// accelerations at both ends.
+///
+/// ```text
+/// a_k = f(x_k, v_k) / m
+/// x_{k+1} = x_k + dt v_k + dt^2/2 a_k
+/// a_{k+1} = f(x_{k+1}, v_k + dt a_k) / m
+/// v_{k+1} = v_k + dt/2 (a_k + a_{k+1})
+/// ```
+///
+/// For forces that do not depend on velocity this is the classic scheme: symplectic and
+/// time-reversible, energy bounded for all time. With damping, the new acceleration is taken at
+/// the Euler-predicted velocity `v_k + dt a_k`, which keeps the method second order (the common
+/// half-step velocity `v_k + dt/2 a_k` would make it first order).
+///
+/// - Order 2.
+/// - Stability: undamped oscillations are stable for `dt < 2 / w` (the stiffest angular
+///   frequency `w`); damping moves the limit (the stability advisor computes it).
+/// - Cost: two force evaluations per step.
+/// - Scratch: four buffers, `4 D * size_of::<S>()` bytes per particle.
+///
+/// # Examples
+///
+/// ```
+/// use mote::{Gravity, Particle, System, VelocityVerlet};
+/// let mut sys = System::new([Particle::free([0.0_f64], [1.0], 1.0)?], Gravity::new([-2.0])?)?.with_scratch::<4>();
+/// sys.step(&mut VelocityVerlet, 1.0)?;
+/// assert_eq!((sys.position(0), sys.velocity(0)), (Some([0.0]), Some([-1.0])));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct VelocityVerlet;
+
+impl<S: Scalar, const D: usize> Integrator<S, D> for VelocityVerlet {
+    const NAME: &'static str = "velocity-verlet";
+    const SCRATCH: usize = 4;
+
+    fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {
+        let Workspace { position, velocity, mass, inv_mass, scratch } = ws;
+        let [f0, nx, vp, f1] = buffers::<S, D, 4>(scratch, position.len())?;
+        let half = halve(dt)?;
+        evaluate(forces, position, velocity, mass, f0)?;
+        // f0 becomes the first half of the new velocity, v + dt/2 a_k
+        for (i, ((x, v), ((f0, &w), (nx, vp)))) in
+            position.iter().zip(velocity.iter()).zip(f0.iter_mut().zip(inv_mass).zip(nx.iter_mut().zip(vp.iter_mut()))).enumerate()
+        {
+            let e = overflow(i);
+            let dv = crate::vector::scale(dt.checked_mul(w).ok_or(e)?, *f0).ok_or(e)?; // dt a_k
+            *nx = axpy(axpy(*x, dt, *v).ok_or(e)?, half, dv).ok_or(e)?;
+            *vp = crate::vector::add(*v, dv).ok_or(e)?;
+            *f0 = axpy(*v, half, dv).ok_or(e)?;
+        }
+        evaluate(forces, nx, vp, mass, f1)?;
+        for (i, ((f1, &w), (vp, f0))) in f1.iter().zip(inv_mass).zip(vp.iter_mut().zip(f0.iter())).enumerate() {
+            *vp = axpy(*f0, half.checked_mul(w).ok_or(overflow(i))?, *f1).ok_or(overflow(i))?;
+        }
+        commit(position, velocity, nx, vp)
+    }
+}
