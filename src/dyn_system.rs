@@ -64,7 +64,13 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
     /// As [`System::step`](crate::System::step); the state is unchanged on error.
     pub fn step<I: Integrator<S, D>>(&mut self, integrator: &mut I, dt: S) -> Result<(), StepError> {
         check_dt(dt)?;
-        let needed = I::SCRATCH.saturating_mul(self.position.len());
+        let (ws, forces) = self.workspace(I::SCRATCH);
+        integrator.step(ws, forces, dt)
+    }
+
+    /// The state and at least `buffers` scratch buffers (grown here when short), and the forces.
+    fn workspace(&mut self, buffers: usize) -> (Workspace<'_, S, D>, &F) {
+        let needed = buffers.saturating_mul(self.position.len());
         if self.scratch.len() < needed {
             self.scratch.resize(needed, [S::ZERO; D]);
         }
@@ -75,7 +81,7 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             inv_mass: &self.inv_mass,
             scratch: &mut self.scratch,
         };
-        integrator.step(ws, &self.forces, dt)
+        (ws, &self.forces)
     }
 
     system_api!();

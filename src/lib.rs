@@ -53,6 +53,7 @@ mod force;
 mod integrate;
 mod particle;
 mod scalar;
+mod stability;
 mod system;
 mod vector;
 
@@ -68,6 +69,7 @@ pub use integrate::{
 };
 pub use particle::Particle;
 pub use scalar::Scalar;
+pub use stability::StabilityBounds;
 pub use system::System;
 
 /// The README's examples, compiled and run as doc-tests.

@@ -174,6 +174,41 @@ macro_rules! system_api {
             crate::diagnostics::momentum(&self.velocity, &self.mass)
         }
 
+        /// Bounds on the system's modes for the stability advisor, at the current state (springs
+        /// with rest length depend on it). Uses the scratch memory; the state is unchanged.
+        ///
+        /// # Errors
+        ///
+        /// [`StepError::Overflow`] on fixed-point overflow.
+        pub fn stability_bounds(&mut self) -> Result<crate::StabilityBounds, StepError> {
+            let (ws, forces) = self.workspace(1);
+            let state = State { position: ws.position, velocity: ws.velocity, mass: ws.mass };
+            // One scalar per particle: fits the first scratch buffer whatever D is.
+            let rows = ws.scratch.as_flattened_mut();
+            let mut bounds = [0.0_f64; 2];
+            for (bound, derivative) in bounds.iter_mut().zip([crate::Derivative::Position, crate::Derivative::Velocity]) {
+                rows.fill(S::ZERO);
+                forces.row_bounds(&state, derivative, rows)?;
+                for (row, &w) in rows.iter().zip(ws.inv_mass) {
+                    *bound = bound.max(row.to_f64() * w.to_f64());
+                }
+            }
+            Ok(crate::StabilityBounds {
+                stiffness: bounds[0],
+                damping: bounds[1],
+                damping_ratio: forces.damping_ratio().unwrap_or(0.0),
+            })
+        }
+
+        /// The largest stable `dt` of integrator `I` for this system (see [`crate::StabilityBounds`]).
+        ///
+        /// # Errors
+        ///
+        /// As [`stability_bounds`](Self::stability_bounds).
+        pub fn stable_dt<I: Integrator<f64, 1> + Default>(&mut self) -> Result<f64, StepError> {
+            Ok(self.stability_bounds()?.stable_dt::<I>())
+        }
+
         /// Kinetic, potential and total energy and momentum at once.
         ///
         /// # Errors
@@ -278,6 +313,14 @@ impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize, const K: usize> 
     pub fn step<I: Integrator<S, D>>(&mut self, integrator: &mut I, dt: S) -> Result<(), StepError> {
         const { assert!(K >= I::SCRATCH, "System's K is smaller than the integrator's SCRATCH") };
         check_dt(dt)?;
+        let (ws, forces) = self.workspace(I::SCRATCH);
+        integrator.step(ws, forces, dt)
+    }
+
+    /// The state and scratch as a [`Workspace`] (all `K` buffers; `K >= buffers` is checked at
+    /// compile time by the callers), and the forces.
+    fn workspace(&mut self, buffers: usize) -> (Workspace<'_, S, D>, &F) {
+        let _ = buffers;
         let ws = Workspace {
             position: &mut self.position,
             velocity: &mut self.velocity,
@@ -285,7 +328,7 @@ impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize, const K: usize> 
             inv_mass: &self.inv_mass,
             scratch: self.scratch.as_flattened_mut(),
         };
-        integrator.step(ws, &self.forces, dt)
+        (ws, &self.forces)
     }
 
     system_api!();

@@ -26,7 +26,7 @@ use crate::{Force, Scalar, State, StepError};
 /// assert_eq!((s.newton_iterations, s.cg_iterations), (20, 200));
 /// assert!(s.tolerance < 1e-9);
 /// let q = SolverSettings::<fixed::types::I16F16>::default();
-/// assert!(q.tolerance.to_num::<f64>() > 1e-4); // a few hundred ulp: fixed point cannot do better
+/// assert_eq!(q.tolerance.to_bits(), 16); // 16 ulp: fixed point cannot do much better
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -42,13 +42,14 @@ pub struct SolverSettings<S> {
 }
 
 impl<S: Scalar> Default for SolverSettings<S> {
-    /// 20 Newton and 200 CG iterations; tolerances `eps^(2/3)` (f64 3.7e-11, f32 2.4e-5,
-    /// Q16.16 6.1e-4, i.e. about 40 ulp) and `eps^(1/2)` for CG, `eps` being the scalar's
-    /// resolution at 1 (floored at 2^-20 for fixed-point).
+    /// 20 Newton and 200 CG iterations. Tolerances, with `eps` the scalar's resolution at 1:
+    /// floats `eps^(2/3)` (f64 3.7e-11, f32 2.4e-5) and `eps^(1/2)` for CG; fixed point 16 `eps`
+    /// (Q16.16 2.4e-4), a few times the rounding floor of the residual, and 4 `eps` for CG.
     fn default() -> Self {
         let eps = S::EPSILON.to_f64();
-        let pick = |p: f64| S::from_f64(libm::pow(eps, p)).unwrap_or(S::EPSILON);
-        Self { newton_iterations: 20, cg_iterations: 200, tolerance: pick(2.0 / 3.0), cg_tolerance: pick(0.5) }
+        let (newton, cg) = if S::IS_FIXED { (16.0 * eps, 4.0 * eps) } else { (libm::pow(eps, 2.0 / 3.0), libm::sqrt(eps)) };
+        let pick = |t: f64| S::from_f64(t).unwrap_or(S::EPSILON);
+        Self { newton_iterations: 20, cg_iterations: 200, tolerance: pick(newton), cg_tolerance: pick(cg) }
     }
 }
 
@@ -122,6 +123,10 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 ) -> Result<(), StepError> {
     let none = StepError::Overflow { particle: None };
     dv.fill([S::ZERO; D]);
+    // CG is linear in the right-hand side: scale it by 2^k so that its largest component is in
+    // [1/2, 1), solve, and scale back. Exact in every scalar (powers of two); in fixed point it
+    // keeps the inner products (sums of squares) from underflowing to zero.
+    let doublings = normalise(r)?;
     p.copy_from_slice(r);
     let mut rr = dot_all(r, r)?;
     let stop = rr.checked_mul(settings.cg_tolerance.checked_mul(settings.cg_tolerance).ok_or(none)?).ok_or(none)?;
@@ -156,7 +161,40 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             *p = add_scaled(*r, beta, *p).ok_or(overflow(i))?;
         }
     }
+    for _ in 0..doublings {
+        for (i, dv) in dv.iter_mut().enumerate() {
+            for c in dv {
+                *c = crate::force::half(*c).ok_or(overflow(i))?;
+            }
+        }
+    }
     Ok(())
+}
+
+/// Doubles `r` until its largest component magnitude is at least 1/2 (at most 62 times;
+/// nothing for a zero or already large `r`); returns the number of doublings.
+fn normalise<S: Scalar, const D: usize>(r: &mut [[S; D]]) -> Result<u32, StepError> {
+    let mut largest = S::ZERO;
+    for (i, c) in r.iter().enumerate().flat_map(|(i, r)| r.iter().map(move |c| (i, c))) {
+        let a = c.checked_abs().ok_or(overflow(i))?;
+        if a > largest {
+            largest = a;
+        }
+    }
+    let half = crate::force::half(S::ONE).ok_or(StepError::Overflow { particle: None })?;
+    let mut doublings = 0;
+    while largest < half && largest > S::ZERO && doublings < 62 {
+        largest = largest.checked_add(largest).ok_or(StepError::Overflow { particle: None })?;
+        doublings += 1;
+    }
+    for _ in 0..doublings {
+        for (i, r) in r.iter_mut().enumerate() {
+            for c in r {
+                *c = c.checked_add(*c).ok_or(overflow(i))?;
+            }
+        }
+    }
+    Ok(doublings)
 }
 
 /// `sum_i a_i . b_i`.

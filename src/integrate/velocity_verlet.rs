@@ -54,7 +54,7 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for VelocityVerlet {
             let dv = crate::vector::scale(dt.checked_mul(w).ok_or(e)?, *f0).ok_or(e)?; // dt a_k
             *nx = axpy(axpy(*x, dt, *v).ok_or(e)?, half, dv).ok_or(e)?;
             *vp = crate::vector::add(*v, dv).ok_or(e)?;
-            *f0 = axpy(*v, half, dv).ok_or(e)?;
+            *f0 = axpy(*v, half.checked_mul(w).ok_or(e)?, *f0).ok_or(e)?;
         }
         evaluate(forces, nx, vp, mass, f1)?;
         for (i, ((f1, &w), (vp, f0))) in f1.iter().zip(inv_mass).zip(vp.iter_mut().zip(f0.iter())).enumerate() {
