@@ -120,7 +120,7 @@ fn mode_limit<I: Integrator<f64, 1> + Default>(w2: f64, beta: f64) -> f64 {
     // 1e-9 absorbs rounding for the symplectic schemes, whose radius is exactly 1 undamped.
     let stable = |h: f64| spectral_radius::<I>(w2, beta, h) <= 1.0 + 1e-9;
     let rate = libm::sqrt(w2).max(beta);
-    if !(rate > 0.0) {
+    if rate.is_nan() || rate <= 0.0 {
         return f64::INFINITY;
     }
     let (mut lo, mut hi) = (1e-6 / rate, 1e-6 / rate);

@@ -53,12 +53,15 @@ impl<S: Scalar> Default for SolverSettings<S> {
     }
 }
 
+/// The state at the start of the step: positions, velocities, masses, inverse masses.
+type Frozen<'a, S, const D: usize> = (&'a [[S; D]], &'a [[S; D]], &'a [S], &'a [S]);
+
 /// Solves one backward-Euler step of length `h`: on success `vn` holds `v'` and `xn` holds
 /// `x + h v'`. Uses four more buffers. Returns the Newton iterations used.
 #[allow(clippy::too_many_arguments)]
 fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     settings: &SolverSettings<S>,
-    (position, velocity, mass, inv_mass): (&[[S; D]], &[[S; D]], &[S], &[S]),
+    (position, velocity, mass, inv_mass): Frozen<'_, S, D>,
     forces: &F,
     h: S,
     [vn, xn, f, r, p, dv]: [&mut [[S; D]]; 6],
@@ -74,6 +77,7 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         }
         super::evaluate(forces, xn, vn, mass, f)?;
         let mut worst = S::ZERO;
+        let mut finite = true;
         let mut speed = S::ONE;
         for (i, ((r, f), ((vn, v), (&m, &w)))) in
             r.iter_mut().zip(f.iter()).zip(vn.iter().zip(velocity).zip(mass.iter().zip(inv_mass))).enumerate()
@@ -86,8 +90,9 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             };
             for (rc, vc) in r.iter().zip(vn) {
                 let res = rc.checked_abs().ok_or(e)?.checked_mul(w).ok_or(e)?;
-                if !(res <= worst) {
-                    worst = res; // also catches NaN
+                finite &= res.is_finite();
+                if res > worst {
+                    worst = res;
                 }
                 let s = vc.checked_abs().ok_or(e)?;
                 if s > speed {
@@ -95,7 +100,7 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
                 }
             }
         }
-        if !worst.is_finite() {
+        if !finite {
             return Err(StepError::NonFinite { particle: r.iter().position(|r| !crate::vector::is_finite(r)).unwrap_or(0) });
         }
         if worst <= settings.tolerance.checked_mul(speed).ok_or(none)? {
@@ -145,7 +150,7 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             }
         }
         let pap = dot_all(p, ap)?;
-        if !(pap > S::ZERO) {
+        if pap.partial_cmp(&S::ZERO) != Some(core::cmp::Ordering::Greater) {
             break; // not positive definite along p (or underflow): keep the iterate so far
         }
         let alpha = rr.checked_div(pap).ok_or(none)?;
