@@ -175,6 +175,8 @@ pub enum StepError {
         /// The index found.
         particle: usize,
     },
+    /// The time step exceeds the limit of a [`Guarded`](crate::Guarded) integrator.
+    TimeStepTooLarge,
     /// An implicit integrator's Newton iteration did not reach its tolerance within its cap.
     NotConverged {
         /// Newton iterations done.
@@ -199,6 +201,7 @@ impl fmt::Display for StepError {
             Self::Overflow { particle: Some(p) } => write!(f, "fixed-point overflow at particle {p}"),
             Self::Overflow { particle: None } => f.write_str("fixed-point overflow"),
             Self::ParticleOutOfRange { particle } => write!(f, "force refers to missing particle {particle}"),
+            Self::TimeStepTooLarge => f.write_str("time step above the integrator's stability limit"),
             Self::NotConverged { iterations } => {
                 write!(f, "implicit solve did not converge in {iterations} Newton iterations")
             }

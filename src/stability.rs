@@ -8,7 +8,9 @@
 //!
 //! - `w^2 <= stiffness`, the largest block-Gershgorin row sum of `K` over the mass;
 //! - `beta <= damping`, the same for `C`;
-//! - `beta >= damping_ratio * w^2`, the smallest damping / stiffness of any stiff element.
+//! - `min_ratio w^2 <= beta <= max_ratio w^2 + unpaired`, from the range of damping / stiffness
+//!   over the stiff elements ([`DampingProfile`]); `unpaired` is `damping` when some damping
+//!   comes without stiffness (drag), else 0.
 //!
 //! and takes, over that region of `(w^2, beta)`, the smallest limit of the integrator, found by
 //! running the integrator itself on that oscillator (in `f64`) and bisecting on the spectral
@@ -16,7 +18,7 @@
 //! point `(k / m, b / m)`, so the limit is exact (e.g. `b / k` for Forward Euler when
 //! underdamped); for networks it is conservative.
 
-use crate::{AnchorSpring, Integrator, Particle, StepError, System};
+use crate::{AnchorSpring, DampingProfile, Integrator, Particle, StepError, System};
 
 /// Bounds on the modes of a configured system, from [`System::stability_bounds`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -26,8 +28,8 @@ pub struct StabilityBounds {
     pub stiffness: f64,
     /// Upper bound on any mode's damping rate `beta` (1/s).
     pub damping: f64,
-    /// Lower bound on `beta / w^2` (s); 0 when some stiff element is undamped.
-    pub damping_ratio: f64,
+    /// How damping relates to stiffness; `None` without stiffness or damping.
+    pub profile: Option<DampingProfile>,
 }
 
 /// Grid of the `(w^2, beta)` region sampled for networks.
@@ -35,6 +37,12 @@ const STIFFNESS_SAMPLES: u32 = 32;
 const DAMPING_SAMPLES: u32 = 8;
 
 impl StabilityBounds {
+    /// Bounds from the row bounds and the forces' damping profile.
+    #[must_use]
+    pub const fn new(stiffness: f64, damping: f64, profile: Option<DampingProfile>) -> Self {
+        Self { stiffness, damping, profile }
+    }
+
     /// Bounds for one oscillator `m x'' = -k x - b x'` (exact).
     ///
     /// # Examples
@@ -46,14 +54,30 @@ impl StabilityBounds {
     /// ```
     #[must_use]
     pub fn oscillator(m: f64, k: f64, b: f64) -> Self {
-        Self { stiffness: k / m, damping: b / m, damping_ratio: if k > 0.0 { b / k } else { 0.0 } }
+        Self::new(k / m, b / m, DampingProfile::element(k, b))
     }
 
-    /// The largest `dt` for which integrator `I` is stable on every mode within these bounds:
-    /// `f64::INFINITY` for unconditionally stable (implicit) schemes and for systems without
-    /// stiffness or damping; about 0 when no `dt` is stable (Forward Euler on an undamped
-    /// spring, whose energy grows at any `dt`). Relative accuracy about 1e-12 at the grid points
-    /// sampled (exact region for a single oscillator; a 32 x 8 grid of the region otherwise).
+    /// The range `[low, high]` of damping rates a mode of squared frequency `w2` can have.
+    fn damping_range(&self, w2: f64) -> (f64, f64) {
+        let cap = self.damping.max(0.0);
+        match self.profile {
+            None => (0.0, 0.0),
+            Some(p) => {
+                let low = if p.min_ratio.is_finite() { (p.min_ratio * w2).min(cap) } else { 0.0 };
+                let unpaired = if p.unpaired { cap } else { 0.0 };
+                let high = (p.max_ratio * w2 + unpaired).min(cap).max(low);
+                (low, high)
+            }
+        }
+    }
+
+    /// The largest `dt` for which integrator `I` is stable on every mode within these bounds
+    /// (spectral radius of its amplification matrix at most `1 + 1e-12`): `f64::INFINITY` for
+    /// unconditionally stable (implicit) schemes and for systems without stiffness or damping;
+    /// a tiny value when practically no `dt` is stable (Forward Euler, midpoint or Heun on an
+    /// undamped spring, whose energy grows at any `dt`). Relative accuracy about 1e-10 at the
+    /// points sampled: the segment `beta = (b / k) w^2` for proportional damping (which makes a
+    /// single oscillator's limit exact), a 33 x 9 grid of the region otherwise.
     ///
     /// # Examples
     ///
@@ -68,20 +92,14 @@ impl StabilityBounds {
         if I::UNCONDITIONALLY_STABLE {
             return f64::INFINITY;
         }
-        let (omega2, beta_max, ratio) = (self.stiffness.max(0.0), self.damping.max(0.0), self.damping_ratio.max(0.0));
+        let omega2 = self.stiffness.max(0.0);
         let mut worst = f64::INFINITY;
-        if ratio * omega2 >= beta_max {
-            // The stiffest possible mode is pinned down: w^2 = stiffness forces beta = damping.
-            worst = mode_limit::<I>(omega2, beta_max);
-        }
         for i in 0..=STIFFNESS_SAMPLES {
             let w2 = omega2 * f64::from(i) / f64::from(STIFFNESS_SAMPLES);
-            let low = (ratio * w2).min(beta_max);
-            for j in 0..=DAMPING_SAMPLES {
-                let beta = low + (beta_max - low) * f64::from(j) / f64::from(DAMPING_SAMPLES);
-                if i == STIFFNESS_SAMPLES && ratio * omega2 >= beta_max && j > 0 {
-                    break;
-                }
+            let (low, high) = self.damping_range(w2);
+            let samples = if high > low { DAMPING_SAMPLES } else { 0 };
+            for j in 0..=samples {
+                let beta = low + (high - low) * f64::from(j) / f64::from(DAMPING_SAMPLES);
                 worst = worst.min(mode_limit::<I>(w2, beta));
             }
         }
@@ -97,9 +115,13 @@ fn spectral_radius<I: Integrator<f64, 1> + Default>(w2: f64, beta: f64, h: f64) 
     let column = |x: f64, v: f64| -> Result<(f64, f64), StepError> {
         let particle = Particle::free([x], [v], 1.0).map_err(|_| StepError::InvalidTimeStep)?;
         let anchor = AnchorSpring::new(0, [0.0], w2, beta).map_err(|_| StepError::InvalidTimeStep)?;
-        let mut probe: Probe = System::new([particle], [anchor]).map_err(|_| StepError::InvalidTimeStep)?.with_scratch();
+        let mut probe: Probe =
+            System::new([particle], [anchor]).map_err(|_| StepError::InvalidTimeStep)?.with_scratch();
         probe.step(&mut I::default(), h)?;
-        Ok((probe.positions().first().map_or(f64::NAN, |p| p[0]), probe.velocities().first().map_or(f64::NAN, |p| p[0])))
+        Ok((
+            probe.positions().first().map_or(f64::NAN, |p| p[0]),
+            probe.velocities().first().map_or(f64::NAN, |p| p[0]),
+        ))
     };
     let (Ok((a, c)), Ok((b, d))) = (column(1.0, 0.0), column(0.0, 1.0)) else {
         return f64::INFINITY;
@@ -117,8 +139,8 @@ fn spectral_radius<I: Integrator<f64, 1> + Default>(w2: f64, beta: f64, h: f64) 
 
 /// The first `h > 0` at which `I` becomes unstable on the mode `(w2, beta)`.
 fn mode_limit<I: Integrator<f64, 1> + Default>(w2: f64, beta: f64) -> f64 {
-    // 1e-9 absorbs rounding for the symplectic schemes, whose radius is exactly 1 undamped.
-    let stable = |h: f64| spectral_radius::<I>(w2, beta, h) <= 1.0 + 1e-9;
+    // 1e-12 absorbs rounding for the symplectic schemes, whose radius is exactly 1 undamped.
+    let stable = |h: f64| spectral_radius::<I>(w2, beta, h) <= 1.0 + 1e-12;
     let rate = libm::sqrt(w2).max(beta);
     if rate.is_nan() || rate <= 0.0 {
         return f64::INFINITY;

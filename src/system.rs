@@ -186,18 +186,15 @@ macro_rules! system_api {
             // One scalar per particle: fits the first scratch buffer whatever D is.
             let rows = ws.scratch.as_flattened_mut();
             let mut bounds = [0.0_f64; 2];
-            for (bound, derivative) in bounds.iter_mut().zip([crate::Derivative::Position, crate::Derivative::Velocity]) {
+            for (bound, derivative) in bounds.iter_mut().zip([crate::Derivative::Position, crate::Derivative::Velocity])
+            {
                 rows.fill(S::ZERO);
                 forces.row_bounds(&state, derivative, rows)?;
                 for (row, &w) in rows.iter().zip(ws.inv_mass) {
                     *bound = bound.max(row.to_f64() * w.to_f64());
                 }
             }
-            Ok(crate::StabilityBounds {
-                stiffness: bounds[0],
-                damping: bounds[1],
-                damping_ratio: forces.damping_ratio().unwrap_or(0.0),
-            })
+            Ok(crate::StabilityBounds::new(bounds[0], bounds[1], forces.damping_profile()))
         }
 
         /// The largest stable `dt` of integrator `I` for this system (see [`crate::StabilityBounds`]).

@@ -15,9 +15,12 @@ const V0: f64 = 0.5;
 type Osc<S> = System<S, [AnchorSpring<S, 1>; 1], 1, 1, 6>;
 
 fn oscillator<S: Scalar>((m, k, b): (f64, f64, f64), x0: f64, v0: f64) -> Osc<S> {
-    System::new([Particle::free([s(x0)], [s(v0)], s(m)).unwrap()], [AnchorSpring::new(0, [S::ZERO], s(k), s(b)).unwrap()])
-        .unwrap()
-        .with_scratch::<6>()
+    System::new(
+        [Particle::free([s(x0)], [s(v0)], s(m)).unwrap()],
+        [AnchorSpring::new(0, [S::ZERO], s(k), s(b)).unwrap()],
+    )
+    .unwrap()
+    .with_scratch::<6>()
 }
 
 /// Error (max of position and velocity) at `t` for `steps` steps.
@@ -36,7 +39,8 @@ fn error<S: Scalar, I: Integrator<S, 1>>(integrator: &mut I, params: (f64, f64, 
 /// the first `regimes` of `REGIMES`.
 fn check_order<S: Scalar, I: Integrator<S, 1>>(mut integrator: I, expected: f64, first_p: i32, regimes: usize) {
     for (name, params) in REGIMES.into_iter().take(regimes) {
-        let errors: Vec<f64> = (first_p..first_p + 4).map(|p| error::<S, I>(&mut integrator, params, 1.0, 1 << p)).collect();
+        let errors: Vec<f64> =
+            (first_p..first_p + 4).map(|p| error::<S, I>(&mut integrator, params, 1.0, 1 << p)).collect();
         for order in observed_orders(&errors) {
             assert!(
                 (order - expected).abs() < 0.15,
@@ -146,3 +150,92 @@ fn all_integrators_track_the_solution<S: Scalar>(tolerance: f64) {
     one::<S, _>(Rk4, 1e-8 + tolerance);
 }
 per_scalar!(all_integrators_track_the_solution { f64: f64 => 1e-12, f32: f32 => 1e-5, q16_16: I16F16 => 1e-3 });
+
+fn bits<S: Scalar>(sys: &Osc<S>) -> (u64, u64) {
+    (sys.positions()[0][0].to_f64().to_bits(), sys.velocities()[0][0].to_f64().to_bits())
+}
+
+/// Every integrator reports divergence (floats) or overflow (fixed point) as a typed error and
+/// leaves the state as it was before the failing step.
+fn failures_leave_the_state_unchanged<S: Scalar>(_: ()) {
+    fn one<S: Scalar, I: Integrator<S, 1>>(mut integrator: I) {
+        // k = 1e3 at dt = 1: explicit schemes explode. Implicit ones stay stable, so they are
+        // given a spring force k x beyond the format's range instead.
+        let mut sys = oscillator::<S>((1.0, 1e3, 0.0), 1.0, 0.0);
+        if I::UNCONDITIONALLY_STABLE {
+            let (k, x) = [(1e300, 1e10), (1e37, 1e3), (1e3, 100.0)]
+                .into_iter()
+                .find(|(k, _)| S::from_f64(*k).is_some())
+                .unwrap();
+            sys = oscillator::<S>((1.0, k, 0.0), x, 0.0);
+        }
+        for step in 0..10_000 {
+            let before = bits(&sys);
+            match sys.step(&mut integrator, S::ONE) {
+                Ok(()) => {}
+                Err(e) => {
+                    assert_eq!(before, bits(&sys), "{} {}: state changed by failed step {step}", I::NAME, S::NAME);
+                    let expected = if S::IS_FIXED { "Overflow" } else { "NonFinite" };
+                    assert!(format!("{e:?}").starts_with(expected), "{} {}: {e:?}", I::NAME, S::NAME);
+                    return;
+                }
+            }
+        }
+        panic!("{} {}: never failed", I::NAME, S::NAME);
+    }
+    one::<S, _>(ForwardEuler);
+    one::<S, _>(SymplecticEuler);
+    one::<S, _>(VelocityVerlet);
+    one::<S, _>(Midpoint);
+    one::<S, _>(Heun);
+    one::<S, _>(Rk4);
+    one::<S, _>(BackwardEuler::default());
+    one::<S, _>(ImplicitMidpoint::default());
+}
+per_scalar!(failures_leave_the_state_unchanged { f64: f64 => (), f32: f32 => (), q16_16: I16F16 => () });
+
+/// A Newton solve that cannot converge within its caps is an error, not a silent result; with
+/// the default caps the same step converges and its result satisfies the implicit equation.
+#[test]
+fn non_convergence_is_an_error() {
+    use mote::{Force, SolverSettings, Spring, State, StepError};
+    // A stiff, strongly nonlinear triangle of springs with rest length, moving fast.
+    let particles: [Particle<f64, 2>; 4] = [
+        Particle::free([0.0, 0.0], [0.0; 2], 1.0).unwrap(),
+        Particle::free([1.0, 0.2], [0.0, 40.0], 1.0).unwrap(),
+        Particle::free([0.3, 1.1], [-40.0, 0.0], 2.0).unwrap(),
+        Particle::pinned([2.0, 2.0], [0.0; 2]).unwrap(),
+    ];
+    let spring = |a, b| Spring::new(a, b, 1e4).unwrap().with_rest_length(1.0).unwrap();
+    let springs = [spring(0, 1).with_axial_damping(1.0).unwrap(), spring(1, 2), spring(0, 2), spring(2, 3)];
+    let mut sys = System::new(particles, springs).unwrap().with_scratch::<6>();
+    let settings = SolverSettings { newton_iterations: 1, ..SolverSettings::default() };
+    let before = (sys.positions().to_vec(), sys.velocities().to_vec());
+    let err = sys.step(&mut BackwardEuler::new(settings), 0.1).unwrap_err();
+    assert_eq!(err, StepError::NotConverged { iterations: 1 });
+    assert_eq!((sys.positions().to_vec(), sys.velocities().to_vec()), before);
+    assert_eq!(err.to_string(), "implicit solve did not converge in 1 Newton iterations");
+
+    let mut be = BackwardEuler::default();
+    sys.step(&mut be, 0.1).unwrap();
+    assert!(be.last_iterations > 3, "{}", be.last_iterations); // measured: 61
+    // Pinned particles are exact: not moved, velocity kept.
+    assert_eq!((sys.position(3), sys.velocity(3)), (Some([2.0, 2.0]), Some([0.0, 0.0])));
+    // v' = v + dt f(x', v') / m and x' = x + dt v'.
+    let mut f = [[0.0; 2]; 4];
+    let mass = [1.0, 1.0, 2.0, 0.0];
+    sys.forces()
+        .accumulate(&State { position: sys.positions(), velocity: sys.velocities(), mass: &mass }, &mut f)
+        .unwrap();
+    for i in 0..3 {
+        for d in 0..2 {
+            let dv = sys.velocities()[i][d] - before.1[i][d];
+            assert!(
+                (dv - 0.1 * f[i][d] / mass[i]).abs() < 1e-8 * (1.0 + dv.abs()),
+                "particle {i}: {dv} vs {}",
+                0.1 * f[i][d]
+            );
+            assert!((sys.positions()[i][d] - before.0[i][d] - 0.1 * sys.velocities()[i][d]).abs() < 1e-12);
+        }
+    }
+}

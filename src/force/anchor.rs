@@ -1,6 +1,6 @@
 //! The seed's Hookean spring from one particle to a fixed point.
 
-use super::{Derivative, Element, State, add_row, non_negative, overflow, read, slot};
+use super::{DampingProfile, Derivative, Element, State, add_row, non_negative, overflow, read, slot};
 use crate::vector::{add, dot, scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
@@ -129,7 +129,8 @@ impl<S: Scalar, const D: usize> Element<S, D> for AnchorSpring<S, D> {
         // df/dx = -k I, df/dv = -b I
         let i = self.particle;
         let e = overflow(i);
-        let c = cx.checked_mul(self.stiffness).ok_or(e)?.checked_add(cv.checked_mul(self.damping).ok_or(e)?).ok_or(e)?;
+        let c =
+            cx.checked_mul(self.stiffness).ok_or(e)?.checked_add(cv.checked_mul(self.damping).ok_or(e)?).ok_or(e)?;
         let wi = read(w, i)?;
         let o = slot(out, i)?;
         *o = sub(*o, scale(c, wi).ok_or(e)?).ok_or(e)?;
@@ -144,8 +145,8 @@ impl<S: Scalar, const D: usize> Element<S, D> for AnchorSpring<S, D> {
         add_row(rows, state.mass, self.particle, value)
     }
 
-    fn damping_ratio(&self) -> Option<f64> {
-        (self.stiffness > S::ZERO).then(|| self.damping.to_f64() / self.stiffness.to_f64())
+    fn damping_profile(&self) -> Option<DampingProfile> {
+        DampingProfile::element(self.stiffness.to_f64(), self.damping.to_f64())
     }
 }
 

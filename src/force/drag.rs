@@ -1,6 +1,6 @@
 //! Linear drag.
 
-use super::{Derivative, Force, State, add_row, non_negative, overflow};
+use super::{DampingProfile, Derivative, Force, State, add_row, non_negative, overflow};
 use crate::vector::{scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
@@ -63,11 +63,15 @@ impl<S: Scalar, const D: usize> Force<S, D> for Drag<S> {
     }
 
     fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
-        if derivative == Derivative::Velocity {
+        if derivative == Derivative::Velocity && self.coefficient > S::ZERO {
             for i in 0..state.mass.len() {
                 add_row(rows, state.mass, i, self.coefficient)?;
             }
         }
         Ok(())
+    }
+
+    fn damping_profile(&self) -> Option<DampingProfile> {
+        (self.coefficient > S::ZERO).then(DampingProfile::unpaired)
     }
 }

@@ -165,20 +165,69 @@ pub trait Force<S: Scalar, const D: usize> {
         Ok(())
     }
 
-    /// The smallest ratio damping / stiffness over the force's stiff elements (`None` when it has
-    /// no stiffness): every mode's damping rate is at least this times its squared frequency,
-    /// which the stability advisor needs for Forward Euler.
-    fn damping_ratio(&self) -> Option<f64> {
+    /// How the force's damping relates to its stiffness, for the stability advisor: the range
+    /// of damping / stiffness over its stiff elements, and whether it damps without stiffness
+    /// (drag). `None`, the default, for a force with neither stiffness nor damping.
+    fn damping_profile(&self) -> Option<DampingProfile> {
         None
     }
 }
 
-/// The smaller of two optional ratios.
-pub(crate) fn min_ratio(a: Option<f64>, b: Option<f64>) -> Option<f64> {
-    match (a, b) {
-        (Some(a), Some(b)) => Some(a.min(b)),
-        (a, None) => a,
-        (None, b) => b,
+/// How a force's damping relates to its stiffness ([`Force::damping_profile`]): every mode's
+/// damping rate `beta` and squared frequency `w^2` then satisfy
+/// `min_ratio w^2 <= beta <= max_ratio w^2` (plus any unpaired damping).
+///
+/// # Examples
+///
+/// ```
+/// use mote::{AnchorSpring, Drag, DampingProfile, Force};
+/// let forces = ([AnchorSpring::new(0, [0.0_f64], 4.0, 0.4)?, AnchorSpring::new(0, [0.0], 1.0, 0.5)?], Drag::new(0.1)?);
+/// let p = Force::<f64, 1>::damping_profile(&forces).unwrap();
+/// assert_eq!(p, DampingProfile { min_ratio: 0.1, max_ratio: 0.5, unpaired: true });
+/// # Ok::<(), mote::ConfigError>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct DampingProfile {
+    /// Smallest damping / stiffness of a stiff element (s).
+    pub min_ratio: f64,
+    /// Largest damping / stiffness of a stiff element (s).
+    pub max_ratio: f64,
+    /// Some damping comes without stiffness (drag, a damper of zero stiffness).
+    pub unpaired: bool,
+}
+
+impl DampingProfile {
+    /// The profile of one element of stiffness `k` and damping `b`.
+    #[must_use]
+    pub fn element(k: f64, b: f64) -> Option<Self> {
+        if k > 0.0 {
+            Some(Self { min_ratio: b / k, max_ratio: b / k, unpaired: false })
+        } else if b > 0.0 {
+            Some(Self::unpaired())
+        } else {
+            None
+        }
+    }
+
+    /// Damping without stiffness.
+    #[must_use]
+    pub const fn unpaired() -> Self {
+        Self { min_ratio: f64::INFINITY, max_ratio: 0.0, unpaired: true }
+    }
+
+    /// The profile of two forces acting together.
+    #[must_use]
+    pub fn merge(a: Option<Self>, b: Option<Self>) -> Option<Self> {
+        match (a, b) {
+            (Some(a), Some(b)) => Some(Self {
+                min_ratio: a.min_ratio.min(b.min_ratio),
+                max_ratio: a.max_ratio.max(b.max_ratio),
+                unpaired: a.unpaired || b.unpaired,
+            }),
+            (a, None) => a,
+            (None, b) => b,
+        }
     }
 }
 
@@ -213,8 +262,8 @@ macro_rules! delegate_force {
         fn row_bounds(&$self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
             $inner.row_bounds(state, derivative, rows)
         }
-        fn damping_ratio(&$self) -> Option<f64> {
-            $inner.damping_ratio()
+        fn damping_profile(&$self) -> Option<DampingProfile> {
+            $inner.damping_profile()
         }
     };
 }
@@ -256,10 +305,10 @@ macro_rules! impl_tuple {
                 $(self.$idx.row_bounds(state, derivative, rows)?;)+
                 Ok(())
             }
-            fn damping_ratio(&self) -> Option<f64> {
-                let ratio = None;
-                $(let ratio = min_ratio(ratio, self.$idx.damping_ratio());)+
-                ratio
+            fn damping_profile(&self) -> Option<DampingProfile> {
+                let profile = None;
+                $(let profile = DampingProfile::merge(profile, self.$idx.damping_profile());)+
+                profile
             }
         }
     };
@@ -316,8 +365,8 @@ pub trait Element<S: Scalar, const D: usize> {
     ///
     /// As [`Force::row_bounds`].
     fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError>;
-    /// The element's damping / stiffness, `None` without stiffness.
-    fn damping_ratio(&self) -> Option<f64>;
+    /// The element's [`DampingProfile`].
+    fn damping_profile(&self) -> Option<DampingProfile>;
 }
 
 impl<S: Scalar, const D: usize, T: Element<S, D>> Force<S, D> for [T] {
@@ -345,8 +394,8 @@ impl<S: Scalar, const D: usize, T: Element<S, D>> Force<S, D> for [T] {
     fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
         self.iter().try_for_each(|e| e.row_bounds(state, derivative, rows))
     }
-    fn damping_ratio(&self) -> Option<f64> {
-        self.iter().fold(None, |acc, e| min_ratio(acc, e.damping_ratio()))
+    fn damping_profile(&self) -> Option<DampingProfile> {
+        self.iter().fold(None, |acc, e| DampingProfile::merge(acc, e.damping_profile()))
     }
 }
 

@@ -1,7 +1,7 @@
 //! Springs between two particles.
 
 use super::anchor::half;
-use super::{Derivative, Element, State, add_row, non_negative, overflow, read, slot};
+use super::{DampingProfile, Derivative, Element, State, add_row, non_negative, overflow, read, slot};
 use crate::vector::{add, dot, scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
@@ -257,7 +257,10 @@ impl<S: Scalar, const D: usize> Element<S, D> for Spring<S> {
         add_row(rows, state.mass, self.b, if fa { twice } else { value })
     }
 
-    fn damping_ratio(&self) -> Option<f64> {
-        (self.stiffness > S::ZERO).then(|| self.damping.to_f64() / self.stiffness.to_f64())
+    fn damping_profile(&self) -> Option<DampingProfile> {
+        let profile = DampingProfile::element(self.stiffness.to_f64(), self.damping.to_f64());
+        // Axial damping adds up to c along the axis: counted as unpaired (conservative).
+        let axial = (self.axial_damping > S::ZERO).then(DampingProfile::unpaired);
+        DampingProfile::merge(profile, axial)
     }
 }

@@ -57,8 +57,7 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
 
     // Pass 1: new velocities into `f`; check every new value before touching the state.
     let mut finite = true;
-    for (i, (((fi, x), v), &w)) in f.iter_mut().zip(position.iter()).zip(velocity.iter()).zip(inv_mass).enumerate()
-    {
+    for (i, (((fi, x), v), &w)) in f.iter_mut().zip(position.iter()).zip(velocity.iter()).zip(inv_mass).enumerate() {
         let e = StepError::Overflow { particle: Some(i) };
         let h = dt.checked_mul(w).ok_or(e)?;
         let nv = add_scaled(*v, h, *fi).ok_or(e)?;

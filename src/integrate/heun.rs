@@ -40,8 +40,11 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Heun {
         let half = halve(dt)?;
         evaluate(forces, position, velocity, mass, f0)?;
         // predictor; f0 becomes the first half of the new velocity, v + dt/2 f0 / m
-        for (i, ((x, v), ((f0, &w), (xp, vp)))) in
-            position.iter().zip(velocity.iter()).zip(f0.iter_mut().zip(inv_mass).zip(xp.iter_mut().zip(vp.iter_mut()))).enumerate()
+        for (i, ((x, v), ((f0, &w), (xp, vp)))) in position
+            .iter()
+            .zip(velocity.iter())
+            .zip(f0.iter_mut().zip(inv_mass).zip(xp.iter_mut().zip(vp.iter_mut())))
+            .enumerate()
         {
             let h = dt.checked_mul(w).ok_or(overflow(i))?;
             *xp = axpy(*x, dt, *v).ok_or(overflow(i))?;

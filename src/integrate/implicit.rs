@@ -14,7 +14,8 @@ use crate::{Force, Scalar, State, StepError};
 /// [`Force::jacobian_product`]); pinned particles' rows are removed exactly (their velocity is
 /// not an unknown). The step converges when the residual in velocity units, `max |R_i| / m_i`,
 /// is at most `tolerance * max(1, max |v'_i|)`; if that takes more than `newton_iterations`
-/// iterations the step fails with [`StepError::NotConverged`] and the state is unchanged. Each CG
+/// iterations (halvings of a Newton step that increased the residual count as iterations) the
+/// step fails with [`StepError::NotConverged`] and the state is unchanged. Each CG
 /// solve stops when its residual norm has fallen by `cg_tolerance` or after `cg_iterations`
 /// iterations (an inexact Newton step is fine: the Newton test above decides).
 ///
@@ -23,7 +24,7 @@ use crate::{Force, Scalar, State, StepError};
 /// ```
 /// use mote::SolverSettings;
 /// let s = SolverSettings::<f64>::default();
-/// assert_eq!((s.newton_iterations, s.cg_iterations), (20, 200));
+/// assert_eq!((s.newton_iterations, s.cg_iterations), (100, 200));
 /// assert!(s.tolerance < 1e-9);
 /// let q = SolverSettings::<fixed::types::I16F16>::default();
 /// assert_eq!(q.tolerance.to_bits(), 16); // 16 ulp: fixed point cannot do much better
@@ -42,14 +43,16 @@ pub struct SolverSettings<S> {
 }
 
 impl<S: Scalar> Default for SolverSettings<S> {
-    /// 20 Newton and 200 CG iterations. Tolerances, with `eps` the scalar's resolution at 1:
+    /// 100 Newton and 200 CG iterations (a stiff spring with rest length, compressed during the
+    /// iteration, has its Jacobian clamped and can need dozens). Tolerances, with `eps` the scalar's resolution at 1:
     /// floats `eps^(2/3)` (f64 3.7e-11, f32 2.4e-5) and `eps^(1/2)` for CG; fixed point 16 `eps`
     /// (Q16.16 2.4e-4), a few times the rounding floor of the residual, and 4 `eps` for CG.
     fn default() -> Self {
         let eps = S::EPSILON.to_f64();
-        let (newton, cg) = if S::IS_FIXED { (16.0 * eps, 4.0 * eps) } else { (libm::pow(eps, 2.0 / 3.0), libm::sqrt(eps)) };
+        let (newton, cg) =
+            if S::IS_FIXED { (16.0 * eps, 4.0 * eps) } else { (libm::pow(eps, 2.0 / 3.0), libm::sqrt(eps)) };
         let pick = |t: f64| S::from_f64(t).unwrap_or(S::EPSILON);
-        Self { newton_iterations: 20, cg_iterations: 200, tolerance: pick(newton), cg_tolerance: pick(cg) }
+        Self { newton_iterations: 100, cg_iterations: 200, tolerance: pick(newton), cg_tolerance: pick(cg) }
     }
 }
 
@@ -70,6 +73,9 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let h2 = h.checked_mul(h).ok_or(none)?;
     let (cx, cv) = (S::ZERO.checked_sub(h2).ok_or(none)?, S::ZERO.checked_sub(h).ok_or(none)?);
     vn.copy_from_slice(velocity.get(..vn.len()).ok_or(none)?);
+    // Residual at the last accepted iterate, and halvings of the current Newton step so far.
+    let mut accepted: Option<S> = None;
+    let mut halvings = 0;
     for iteration in 0..=settings.newton_iterations {
         // x' = x + h v', f = f(x', v'), rhs r = h f - M (v' - v) (zero on pinned rows).
         for (i, ((xn, vn), x)) in xn.iter_mut().zip(vn.iter()).zip(position).enumerate() {
@@ -101,7 +107,9 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             }
         }
         if !finite {
-            return Err(StepError::NonFinite { particle: r.iter().position(|r| !crate::vector::is_finite(r)).unwrap_or(0) });
+            return Err(StepError::NonFinite {
+                particle: r.iter().position(|r| !crate::vector::is_finite(r)).unwrap_or(0),
+            });
         }
         if worst <= settings.tolerance.checked_mul(speed).ok_or(none)? {
             return Ok(iteration);
@@ -109,6 +117,21 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         if iteration == settings.newton_iterations {
             break;
         }
+        // Backtracking: a Newton step that increased the residual is halved (up to 8 times)
+        // before the next linear solve; far from the solution of a stiff nonlinear spring, full
+        // steps can overshoot.
+        if accepted.is_some_and(|a| worst > a) && halvings < 8 {
+            halvings += 1;
+            for (i, (vn, dv)) in vn.iter_mut().zip(dv.iter_mut()).enumerate() {
+                for (v, d) in vn.iter_mut().zip(dv.iter_mut()) {
+                    *d = crate::force::half(*d).ok_or(overflow(i))?;
+                    *v = v.checked_sub(*d).ok_or(overflow(i))?;
+                }
+            }
+            continue;
+        }
+        accepted = Some(worst);
+        halvings = 0;
         conjugate_gradient(settings, State { position: xn, velocity: vn, mass }, forces, (cx, cv), [r, p, f, dv])?;
         for (i, (vn, dv)) in vn.iter_mut().zip(dv.iter()).enumerate() {
             *vn = crate::vector::add(*vn, *dv).ok_or(overflow(i))?;
@@ -129,8 +152,9 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let none = StepError::Overflow { particle: None };
     dv.fill([S::ZERO; D]);
     // CG is linear in the right-hand side: scale it by 2^k so that its largest component is in
-    // [1/2, 1), solve, and scale back. Exact in every scalar (powers of two); in fixed point it
-    // keeps the inner products (sums of squares) from underflowing to zero.
+    // [1/2, 1), solve, and scale back. Exact for floats (powers of two); in fixed point it keeps
+    // the inner products (sums of squares) from underflowing to zero, and in floats from
+    // overflowing.
     let doublings = normalise(r)?;
     p.copy_from_slice(r);
     let mut rr = dot_all(r, r)?;
@@ -166,19 +190,14 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             *p = add_scaled(*r, beta, *p).ok_or(overflow(i))?;
         }
     }
-    for _ in 0..doublings {
-        for (i, dv) in dv.iter_mut().enumerate() {
-            for c in dv {
-                *c = crate::force::half(*c).ok_or(overflow(i))?;
-            }
-        }
-    }
-    Ok(())
+    rescale(dv, -doublings)
 }
 
-/// Doubles `r` until its largest component magnitude is at least 1/2 (at most 62 times;
-/// nothing for a zero or already large `r`); returns the number of doublings.
-fn normalise<S: Scalar, const D: usize>(r: &mut [[S; D]]) -> Result<u32, StepError> {
+/// Scales `r` by a power of two so that its largest component magnitude is in [1/2, 1)
+/// (nothing for a zero `r`; at most 126 halvings or doublings); returns the exponent `e` of the
+/// factor `2^e`.
+fn normalise<S: Scalar, const D: usize>(r: &mut [[S; D]]) -> Result<i32, StepError> {
+    let none = StepError::Overflow { particle: None };
     let mut largest = S::ZERO;
     for (i, c) in r.iter().enumerate().flat_map(|(i, r)| r.iter().map(move |c| (i, c))) {
         let a = c.checked_abs().ok_or(overflow(i))?;
@@ -186,20 +205,31 @@ fn normalise<S: Scalar, const D: usize>(r: &mut [[S; D]]) -> Result<u32, StepErr
             largest = a;
         }
     }
-    let half = crate::force::half(S::ONE).ok_or(StepError::Overflow { particle: None })?;
-    let mut doublings = 0;
-    while largest < half && largest > S::ZERO && doublings < 62 {
-        largest = largest.checked_add(largest).ok_or(StepError::Overflow { particle: None })?;
-        doublings += 1;
+    let half = crate::force::half(S::ONE).ok_or(none)?;
+    let mut exponent = 0;
+    while largest >= S::ONE && exponent > -126 {
+        largest = crate::force::half(largest).ok_or(none)?;
+        exponent -= 1;
     }
-    for _ in 0..doublings {
+    while largest < half && largest > S::ZERO && exponent < 126 {
+        largest = largest.checked_add(largest).ok_or(none)?;
+        exponent += 1;
+    }
+    rescale(r, exponent)?;
+    Ok(exponent)
+}
+
+/// Multiplies `r` by `2^exponent`, by repeated doubling or halving (exact for floats away from
+/// the subnormals; halving rounds to nearest even in fixed point).
+fn rescale<S: Scalar, const D: usize>(r: &mut [[S; D]], exponent: i32) -> Result<(), StepError> {
+    for _ in 0..exponent.unsigned_abs() {
         for (i, r) in r.iter_mut().enumerate() {
             for c in r {
-                *c = c.checked_add(*c).ok_or(overflow(i))?;
+                *c = if exponent > 0 { c.checked_add(*c) } else { crate::force::half(*c) }.ok_or(overflow(i))?;
             }
         }
     }
-    Ok(doublings)
+    Ok(())
 }
 
 /// `sum_i a_i . b_i`.
@@ -350,7 +380,9 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ImplicitMidpoint<S> {
         let state = (&*position, &*velocity, mass, inv_mass);
         let iterations = solve(&self.settings, state, forces, halve(dt)?, [&mut *vm, &mut *xn, f, r, p, dv])?;
         let two = S::ONE.checked_add(S::ONE).ok_or(StepError::Overflow { particle: None })?;
-        for (i, ((vm, xn), (x, v))) in vm.iter_mut().zip(xn.iter_mut()).zip(position.iter().zip(velocity.iter())).enumerate() {
+        for (i, ((vm, xn), (x, v))) in
+            vm.iter_mut().zip(xn.iter_mut()).zip(position.iter().zip(velocity.iter())).enumerate()
+        {
             *xn = axpy(*x, dt, *vm).ok_or(overflow(i))?;
             *vm = sub(scale(two, *vm).ok_or(overflow(i))?, *v).ok_or(overflow(i))?;
         }

@@ -9,6 +9,7 @@
 //! written back.
 
 mod forward_euler;
+mod guarded;
 mod heun;
 mod implicit;
 mod midpoint;
@@ -17,6 +18,7 @@ mod symplectic_euler;
 mod velocity_verlet;
 
 pub use forward_euler::ForwardEuler;
+pub use guarded::Guarded;
 pub use heun::Heun;
 pub use implicit::{BackwardEuler, ImplicitMidpoint, SolverSettings};
 pub use midpoint::Midpoint;

@@ -42,7 +42,10 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Rk4 {
         let two = S::ONE.checked_add(S::ONE).ok_or(StepError::Overflow { particle: None })?;
         // The update is (dt * sum) / 6, not (dt / 6) * sum: in fixed point dt / 6 carries a
         // rounding error of up to half a step of the format, which the sum would multiply by six.
-        let six = two.checked_add(two).and_then(|four| four.checked_add(two)).ok_or(StepError::Overflow { particle: None })?;
+        let six = two
+            .checked_add(two)
+            .and_then(|four| four.checked_add(two))
+            .ok_or(StepError::Overflow { particle: None })?;
         let sixth_of = |a: [S; D]| -> Option<[S; D]> {
             let mut out = crate::vector::scale(dt, a)?;
             for c in &mut out {

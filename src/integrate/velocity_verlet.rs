@@ -47,8 +47,11 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for VelocityVerlet {
         let half = halve(dt)?;
         evaluate(forces, position, velocity, mass, f0)?;
         // f0 becomes the first half of the new velocity, v + dt/2 a_k
-        for (i, ((x, v), ((f0, &w), (nx, vp)))) in
-            position.iter().zip(velocity.iter()).zip(f0.iter_mut().zip(inv_mass).zip(nx.iter_mut().zip(vp.iter_mut()))).enumerate()
+        for (i, ((x, v), ((f0, &w), (nx, vp)))) in position
+            .iter()
+            .zip(velocity.iter())
+            .zip(f0.iter_mut().zip(inv_mass).zip(nx.iter_mut().zip(vp.iter_mut())))
+            .enumerate()
         {
             let e = overflow(i);
             let dv = crate::vector::scale(dt.checked_mul(w).ok_or(e)?, *f0).ok_or(e)?; // dt a_k
