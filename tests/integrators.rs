@@ -1,4 +1,5 @@
 //! Every integrator against the analytic oscillator: observed order, energy behaviour, stiffness.
+#![allow(clippy::needless_range_loop)] // per-axis checks read clearer with indices
 
 mod common;
 

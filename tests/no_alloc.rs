@@ -7,7 +7,10 @@ use std::alloc::{GlobalAlloc, Layout, System as Heap};
 use std::cell::Cell;
 
 use fixed::types::I16F16;
-use mote::{AnchorSpring, Drag, ForwardEuler, Gravity, Particle, Scalar, Spring, System};
+use mote::{
+    AnchorSpring, BackwardEuler, Drag, ForwardEuler, Gravity, Heun, ImplicitMidpoint, Integrator, Midpoint, Particle,
+    Rk4, Scalar, Spring, SymplecticEuler, System, VelocityVerlet,
+};
 
 thread_local! {
     static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
@@ -42,7 +45,7 @@ fn allocations_during(f: impl FnOnce()) -> usize {
     ALLOCATIONS.with(Cell::get) - before
 }
 
-fn build_and_step<S: Scalar>() {
+fn build_and_step<S: Scalar, I: Integrator<S, 2>>(mut integrator: I) {
     const SIDE: usize = 6;
     let dt = S::from_f64(0.01).unwrap();
     let one = S::ONE;
@@ -64,23 +67,40 @@ fn build_and_step<S: Scalar>() {
     });
     let anchors = [AnchorSpring::new(SIDE * SIDE - 1, [S::ZERO; 2], one, S::ZERO).unwrap()];
     let gravity = Gravity::new([S::ZERO, S::from_f64(-1.0).unwrap()]).unwrap();
-    let mut sys =
-        System::new(particles, (springs, anchors, gravity, Drag::new(S::from_f64(0.01).unwrap()).unwrap())).unwrap();
+    let forces = (springs, anchors, gravity, Drag::new(S::from_f64(0.01).unwrap()).unwrap());
+    let mut sys = System::new(particles, forces).unwrap().with_scratch::<6>();
     for _ in 0..100 {
-        sys.step(&mut ForwardEuler, dt).unwrap();
+        sys.step(&mut integrator, dt).unwrap();
     }
-    sys.advance(&mut ForwardEuler, S::from_f64(0.1).unwrap(), 10).unwrap();
+    sys.advance(&mut integrator, S::from_f64(0.1).unwrap(), 10).unwrap();
+    // the advisor runs in f64 on a fixed-size probe: no allocation either
+    assert!(sys.stable_dt::<ForwardEuler>().unwrap() > 0.0);
     let d = sys.diagnostics().unwrap();
     assert!(d.total.is_finite());
     // errors allocate nothing either
-    assert!(sys.step(&mut ForwardEuler, S::ZERO).is_err());
+    assert!(sys.step(&mut integrator, S::ZERO).is_err());
+}
+
+fn every_integrator<S: Scalar>() {
+    build_and_step::<S, _>(ForwardEuler);
+    build_and_step::<S, _>(SymplecticEuler);
+    build_and_step::<S, _>(VelocityVerlet);
+    build_and_step::<S, _>(Midpoint);
+    build_and_step::<S, _>(Heun);
+    build_and_step::<S, _>(Rk4);
+    build_and_step::<S, _>(BackwardEuler::default());
+    build_and_step::<S, _>(ImplicitMidpoint::default());
 }
 
 #[test]
 fn fixed_size_systems_allocate_nothing() {
-    assert_eq!(allocations_during(build_and_step::<f32>), 0);
-    assert_eq!(allocations_during(build_and_step::<f64>), 0);
-    assert_eq!(allocations_during(build_and_step::<I16F16>), 0);
+    assert_eq!(allocations_during(every_integrator::<f32>), 0);
+    assert_eq!(allocations_during(every_integrator::<f64>), 0);
+    assert_eq!(allocations_during(every_integrator::<I16F16>), 0);
+    let mut sys =
+        System::new([Particle::free([1.0_f64], [0.0], 1.0).unwrap()], [AnchorSpring::new(0, [0.0], 4.0, 0.4).unwrap()])
+            .unwrap();
+    assert_eq!(allocations_during(|| assert!(sys.stable_dt::<Rk4>().unwrap() > 1.0)), 0);
 }
 
 #[test]
