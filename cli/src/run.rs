@@ -1,0 +1,420 @@
+//! Runs a scenario through the library's kernels (`DynSystem`), in the scalar, dimension and
+//! integrator it names.
+
+use std::fmt::Write as _;
+use std::io::Write;
+
+use fixed::types::{I8F24, I16F16};
+use mote::{
+    AnchorSpring, BackwardEuler, ConfigError, Drag, DynSystem, ForwardEuler, Gravity, Heun, ImplicitMidpoint,
+    Integrator, Midpoint, Particle, Rk4, Scalar, Spring, StepError, SymplecticEuler, VelocityVerlet,
+};
+
+use crate::lattice::Lattice;
+use crate::scenario::{ParticleSpec, ScalarKind, Scenario, ScenarioError};
+
+/// The force set every scenario uses.
+pub type Forces<S, const D: usize> = (Vec<Spring<S>>, Vec<AnchorSpring<S, D>>, Gravity<S, D>, Drag<S>);
+
+/// One recorded frame, converted to `f64` and padded to 3D (for USD, plots, comparisons).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// Frame number (0 = initial state).
+    pub index: usize,
+    /// Simulated time.
+    pub time: f64,
+    /// Positions.
+    pub positions: Vec<[f64; 3]>,
+    /// Velocities.
+    pub velocities: Vec<[f64; 3]>,
+}
+
+/// Why a run stopped early: exit code 3.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Failure {
+    /// The failing sub-step (0-based).
+    pub substep: usize,
+    /// The library's error.
+    pub error: StepError,
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let reason = match self.error {
+            StepError::NonFinite { .. } => "diverged (non-finite position or velocity)",
+            StepError::Overflow { .. } => "fixed-point overflow",
+            StepError::NotConverged { .. } => "implicit solve did not converge",
+            _ => "step failed",
+        };
+        let particle = match self.error {
+            StepError::NonFinite { particle } | StepError::ParticleOutOfRange { particle } => Some(particle),
+            StepError::Overflow { particle } => particle,
+            _ => None,
+        };
+        write!(f, "sub-step {}: ", self.substep)?;
+        if let Some(p) = particle {
+            write!(f, "particle {p}: ")?;
+        }
+        write!(f, "{reason} ({})", self.error)
+    }
+}
+
+/// A finished (or stopped) run.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// The recorded frames, up to the last good one.
+    pub frames: Vec<Frame>,
+    /// Set when the simulation failed.
+    pub failure: Option<Failure>,
+    /// The lattice, for face topology.
+    pub lattice: Option<Lattice>,
+}
+
+/// What to do while running.
+pub struct Options<'a> {
+    /// Write CSV rows here (header included).
+    pub csv: Option<&'a mut dyn Write>,
+    /// Keep frames in memory (USD, plot, compare).
+    pub keep_frames: bool,
+    /// Called with the number of sub-steps done.
+    pub progress: &'a mut dyn FnMut(usize),
+}
+
+/// Runs `scenario` in `scalar` (which may differ from the file's, for `compare`).
+///
+/// # Errors
+///
+/// A [`ScenarioError`] when a value does not fit the scalar or the library rejects the
+/// configuration; I/O errors of the CSV writer as a `ScenarioError` without a line.
+pub fn run(scenario: &Scenario, scalar: ScalarKind, options: Options<'_>) -> Result<Outcome, ScenarioError> {
+    match scalar {
+        ScalarKind::F32 => by_dims::<f32>(scenario, options),
+        ScalarKind::F64 => by_dims::<f64>(scenario, options),
+        ScalarKind::Q16_16 => by_dims::<I16F16>(scenario, options),
+        ScalarKind::Q8_24 => by_dims::<I8F24>(scenario, options),
+    }
+}
+
+fn by_dims<S: Scalar>(scenario: &Scenario, options: Options<'_>) -> Result<Outcome, ScenarioError> {
+    match scenario.dimensions {
+        1 => by_integrator::<S, 1>(scenario, options),
+        2 => by_integrator::<S, 2>(scenario, options),
+        _ => by_integrator::<S, 3>(scenario, options),
+    }
+}
+
+fn by_integrator<S: Scalar, const D: usize>(
+    scenario: &Scenario,
+    options: Options<'_>,
+) -> Result<Outcome, ScenarioError> {
+    match scenario.integrator.as_str() {
+        "forward-euler" => simulate::<S, D, _>(scenario, ForwardEuler, options),
+        "symplectic-euler" => simulate::<S, D, _>(scenario, SymplecticEuler, options),
+        "velocity-verlet" => simulate::<S, D, _>(scenario, VelocityVerlet, options),
+        "midpoint" => simulate::<S, D, _>(scenario, Midpoint, options),
+        "heun" => simulate::<S, D, _>(scenario, Heun, options),
+        "rk4" => simulate::<S, D, _>(scenario, Rk4, options),
+        "backward-euler" => simulate::<S, D, _>(scenario, BackwardEuler::default(), options),
+        _ => simulate::<S, D, _>(scenario, ImplicitMidpoint::default(), options),
+    }
+}
+
+fn config(field: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+    ScenarioError { line: None, field: Some(field.into()), message: message.into() }
+}
+
+/// `value` in `S`, or an error naming the field.
+fn scalar<S: Scalar>(value: f64, field: &str) -> Result<S, ScenarioError> {
+    S::from_f64(value).ok_or_else(|| config(field, format!("{value} cannot be represented in {}", S::NAME)))
+}
+
+fn vector<S: Scalar, const D: usize>(values: &[f64], field: &str) -> Result<[S; D], ScenarioError> {
+    let mut out = [S::ZERO; D];
+    for (o, v) in out.iter_mut().zip(values) {
+        *o = scalar(*v, field)?;
+    }
+    Ok(out)
+}
+
+fn library(field: &str, e: ConfigError) -> ScenarioError {
+    config(field, e.to_string())
+}
+
+/// All particles: the lattice's nodes, then the explicit ones.
+pub fn all_particles(scenario: &Scenario) -> (Vec<ParticleSpec>, Option<Lattice>) {
+    let lattice = scenario.lattice.as_ref().map(|l| Lattice::new(l, scenario.dimensions));
+    let mut particles = lattice.as_ref().map(|l| l.particles.clone()).unwrap_or_default();
+    particles.extend(scenario.particles.iter().cloned());
+    (particles, lattice)
+}
+
+/// Builds the system in `S` (after the lattice's initial relaxation).
+///
+/// # Errors
+///
+/// As [`run`].
+pub fn build<S: Scalar, const D: usize>(
+    scenario: &Scenario,
+) -> Result<(DynSystem<S, Forces<S, D>, D>, Option<Lattice>), ScenarioError> {
+    let (mut specs, lattice) = all_particles(scenario);
+    if let (Some(l), Some(spec)) = (&lattice, &scenario.lattice) {
+        if spec.relax > 0 {
+            let mut positions: Vec<Vec<f64>> = specs.iter().map(|p| p.position.clone()).collect();
+            let free: Vec<bool> = (0..specs.len()).map(|i| i < l.block.len() && specs[i].mass.is_some()).collect();
+            l.relax(&mut positions, &free, &l.block, spec.relax);
+            for (p, x) in specs.iter_mut().zip(positions) {
+                p.position = x;
+            }
+        }
+    }
+    let offset = lattice.as_ref().map_or(0, |l| l.particles.len());
+    let name = |i: usize, f: &str| {
+        if i < offset { format!("lattice node {i} {f}") } else { format!("particle[{}].{f}", i - offset) }
+    };
+    let mut particles = Vec::with_capacity(specs.len());
+    for (i, p) in specs.iter().enumerate() {
+        let x = vector::<S, D>(&p.position, &name(i, "position"))?;
+        let v = vector::<S, D>(&p.velocity, &name(i, "velocity"))?;
+        let particle = match p.mass {
+            Some(m) => Particle::free(x, v, scalar(m, &name(i, "mass"))?),
+            None => Particle::pinned(x, v),
+        };
+        particles.push(particle.map_err(|e| library(&name(i, "mass"), e))?);
+    }
+    let mut springs = Vec::new();
+    let lattice_springs = lattice.as_ref().map(|l| l.springs.clone()).unwrap_or_default();
+    for (i, s) in lattice_springs.iter().chain(&scenario.springs).enumerate() {
+        let field = if i < lattice_springs.len() {
+            "lattice.stiffness".to_owned()
+        } else {
+            format!("spring[{}]", i - lattice_springs.len())
+        };
+        let spring = Spring::new(s.a, s.b, scalar(s.stiffness, &field)?)
+            .and_then(|x| x.with_rest_length(S::from_f64(s.rest_length).unwrap_or(S::ZERO)))
+            .and_then(|x| x.with_damping(S::from_f64(s.damping).unwrap_or(S::ZERO)))
+            .and_then(|x| x.with_axial_damping(S::from_f64(s.axial_damping).unwrap_or(S::ZERO)))
+            .map_err(|e| library(&field, e))?;
+        for (v, what) in [(s.rest_length, "rest_length"), (s.damping, "damping"), (s.axial_damping, "axial_damping")] {
+            scalar::<S>(v, &format!("{field}.{what}"))?;
+        }
+        springs.push(spring);
+    }
+    let mut anchors = Vec::new();
+    for (i, a) in scenario.anchors.iter().enumerate() {
+        let f = |n: &str| format!("anchor[{i}].{n}");
+        let anchor = AnchorSpring::new(
+            a.particle,
+            vector(&a.at, &f("at"))?,
+            scalar(a.stiffness, &f("stiffness"))?,
+            scalar(a.damping, &f("damping"))?,
+        )
+        .map_err(|e| library(&f("stiffness"), e))?;
+        anchors.push(anchor);
+    }
+    let g = match &scenario.gravity {
+        Some(g) => vector(g, "gravity.acceleration")?,
+        None => [S::ZERO; D],
+    };
+    let gravity = Gravity::new(g).map_err(|e| library("gravity.acceleration", e))?;
+    let drag = Drag::new(scalar(scenario.drag.unwrap_or(0.0), "drag.coefficient")?)
+        .map_err(|e| library("drag.coefficient", e))?;
+    let system = DynSystem::new(&particles, (springs, anchors, gravity, drag)).map_err(|e| match e {
+        ConfigError::Overflow { index: Some(i), .. } => config(name(i, "mass"), e.to_string()),
+        other => config("scenario", other.to_string()),
+    })?;
+    Ok((system, lattice))
+}
+
+fn padded<S: Scalar, const D: usize>(v: &[[S; D]]) -> Vec<[f64; 3]> {
+    v.iter()
+        .map(|p| {
+            let mut out = [0.0; 3];
+            for (o, c) in out.iter_mut().zip(p) {
+                *o = c.to_f64();
+            }
+            out
+        })
+        .collect()
+}
+
+/// Writes the CSV rows of one frame (every number with the scalar's `Display`, which prints
+/// enough digits to parse back to the same value).
+fn csv_rows<S: Scalar, const D: usize>(out: &mut String, frame: usize, time: f64, x: &[[S; D]], v: &[[S; D]]) {
+    for (i, (x, v)) in x.iter().zip(v).enumerate() {
+        let _ = write!(out, "{frame},{time},{i}");
+        for c in x.iter().chain(v) {
+            let _ = write!(out, ",{c}");
+        }
+        out.push('\n');
+    }
+}
+
+/// The CSV header for `d` dimensions.
+pub fn csv_header(d: usize) -> String {
+    let axes = ["x", "y", "z"];
+    let mut h = String::from("frame,time,particle");
+    for a in &axes[..d] {
+        h.push(',');
+        h.push_str(a);
+    }
+    for a in &axes[..d] {
+        h.push_str(",v");
+        h.push_str(a);
+    }
+    h.push('\n');
+    h
+}
+
+fn simulate<S: Scalar, const D: usize, I: Integrator<S, D>>(
+    scenario: &Scenario,
+    mut integrator: I,
+    mut options: Options<'_>,
+) -> Result<Outcome, ScenarioError> {
+    let (mut sys, lattice) = build::<S, D>(scenario)?;
+    let dt = scalar::<S>(scenario.dt, "simulation.dt")?;
+    if dt <= S::ZERO {
+        return Err(config("simulation.dt", format!("{} rounds to zero in {}", scenario.dt, S::NAME)));
+    }
+    let dt64 = dt.to_f64();
+    let io = |e: std::io::Error| config("--csv", format!("cannot write: {e}"));
+    let mut frames = Vec::new();
+    let mut text = String::new();
+    if let Some(w) = options.csv.as_mut() {
+        w.write_all(csv_header(D).as_bytes()).map_err(io)?;
+    }
+    let mut record = |sys: &DynSystem<S, Forces<S, D>, D>,
+                      frame: usize,
+                      time: f64,
+                      options: &mut Options<'_>|
+     -> Result<(), ScenarioError> {
+        if let Some(w) = options.csv.as_mut() {
+            text.clear();
+            csv_rows(&mut text, frame, time, sys.positions(), sys.velocities());
+            w.write_all(text.as_bytes()).map_err(io)?;
+        }
+        if options.keep_frames {
+            frames.push(Frame {
+                index: frame,
+                time,
+                positions: padded(sys.positions()),
+                velocities: padded(sys.velocities()),
+            });
+        }
+        Ok(())
+    };
+    let lattice_spec = scenario.lattice.as_ref();
+    let free: Vec<bool> = (0..sys.len()).map(|i| !sys.is_pinned(i)).collect();
+    let no_hold = vec![false; sys.len()];
+    // Prescribed motion puts the pinned nodes where frame `f` says, before the steps to f + 1.
+    let prescribe = |sys: &mut DynSystem<S, Forces<S, D>, D>, frame: usize| -> Result<(), ScenarioError> {
+        if let (Some(l), Some(spec)) = (&lattice, lattice_spec) {
+            for id in 0..l.particles.len() {
+                if !sys.is_pinned(id) {
+                    continue;
+                }
+                if let Some(p) = l.bent(spec, id, frame) {
+                    let x = vector::<S, D>(&p[..D], "lattice.motion")?;
+                    sys.set_position(id, x).map_err(|e| library("lattice.motion", e))?;
+                }
+            }
+        }
+        Ok(())
+    };
+    let relax_frame = |sys: &mut DynSystem<S, Forces<S, D>, D>| -> Result<(), ScenarioError> {
+        if let (Some(l), Some(spec)) = (&lattice, lattice_spec) {
+            if spec.relax_each_frame > 0 {
+                let mut positions: Vec<Vec<f64>> =
+                    sys.positions().iter().map(|p| p.iter().map(|c| c.to_f64()).collect()).collect();
+                let held = if spec.block.is_some() { &l.block } else { &no_hold };
+                l.relax(&mut positions, &free, held, spec.relax_each_frame);
+                for (id, p) in positions.iter().enumerate().take(l.particles.len()) {
+                    if free[id] {
+                        sys.set_position(id, vector::<S, D>(p, "lattice.relax_each_frame")?)
+                            .map_err(|e| library("lattice", e))?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    };
+    prescribe(&mut sys, 0)?;
+    relax_frame(&mut sys)?;
+    record(&sys, 0, 0.0, &mut options)?;
+    let mut failure = None;
+    let mut frame = 0;
+    for step in 0..scenario.steps {
+        if let Err(error) = sys.step(&mut integrator, dt) {
+            failure = Some(Failure { substep: step, error });
+            break;
+        }
+        if (step + 1) % scenario.output_every == 0 {
+            frame += 1;
+            prescribe(&mut sys, frame)?;
+            relax_frame(&mut sys)?;
+            record(&sys, frame, (step + 1) as f64 * dt64, &mut options)?;
+        }
+        (options.progress)(step + 1);
+    }
+    Ok(Outcome { frames, failure, lattice })
+}
+
+/// Builds the scenario's system (in its own scalar and dimension) without running it: every
+/// check a run would do before its first step.
+///
+/// # Errors
+///
+/// As [`run`].
+pub fn check(scenario: &Scenario) -> Result<usize, ScenarioError> {
+    fn go<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<usize, ScenarioError> {
+        let dt = scalar::<S>(scenario.dt, "simulation.dt")?;
+        if dt <= S::ZERO {
+            return Err(config("simulation.dt", format!("{} rounds to zero in {}", scenario.dt, S::NAME)));
+        }
+        Ok(build::<S, D>(scenario)?.0.len())
+    }
+    dispatch!(scenario, go)
+}
+
+/// Calls `$go::<S, D>($scenario)` for the scenario's scalar and dimension.
+macro_rules! dispatch {
+    ($scenario:expr, $go:ident) => {{
+        macro_rules! dims {
+            ($s:ty) => {
+                match $scenario.dimensions {
+                    1 => $go::<$s, 1>($scenario),
+                    2 => $go::<$s, 2>($scenario),
+                    _ => $go::<$s, 3>($scenario),
+                }
+            };
+        }
+        match $scenario.scalar {
+            ScalarKind::F32 => dims!(f32),
+            ScalarKind::F64 => dims!(f64),
+            ScalarKind::Q16_16 => dims!(I16F16),
+            ScalarKind::Q8_24 => dims!(I8F24),
+        }
+    }};
+}
+use dispatch;
+
+/// The stability advisor's limits for the scenario (in its own scalar and dimension), one per
+/// explicit integrator.
+///
+/// # Errors
+///
+/// As [`run`], and overflow while bounding (fixed point).
+pub fn advise(scenario: &Scenario) -> Result<Vec<(&'static str, f64)>, ScenarioError> {
+    fn go<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Vec<(&'static str, f64)>, ScenarioError> {
+        let (mut sys, _) = build::<S, D>(scenario)?;
+        let b = sys.stability_bounds().map_err(|e| config("scenario", e.to_string()))?;
+        Ok(vec![
+            ("forward-euler", b.stable_dt::<ForwardEuler>()),
+            ("symplectic-euler", b.stable_dt::<SymplecticEuler>()),
+            ("velocity-verlet", b.stable_dt::<VelocityVerlet>()),
+            ("midpoint", b.stable_dt::<Midpoint>()),
+            ("heun", b.stable_dt::<Heun>()),
+            ("rk4", b.stable_dt::<Rk4>()),
+        ])
+    }
+    dispatch!(scenario, go)
+}
