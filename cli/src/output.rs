@@ -85,10 +85,16 @@ fn font() -> bool {
     })
 }
 
+/// The oscillator, `x0 - at`, `v0` and the anchor point `at`, per axis.
+pub type Overlay = (DampedOscillator, Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// A plotted line: label, points, and whether it is the exact solution.
+type Series = (String, Vec<(f64, f64)>, bool);
+
 /// The exact solution when the scenario is a single damped oscillator (one free particle, one
 /// anchor, nothing else): per axis, `x(t) = at + X(t)` with `X` the damped oscillator from
 /// `x0 - at`, `v0`.
-pub fn analytic_overlay(scenario: &Scenario) -> Option<(DampedOscillator, Vec<f64>, Vec<f64>, Vec<f64>)> {
+pub fn analytic_overlay(scenario: &Scenario) -> Option<Overlay> {
     let single = scenario.lattice.is_none()
         && scenario.particles.len() == 1
         && scenario.anchors.len() == 1
@@ -119,7 +125,7 @@ pub fn plot(scenario: &Scenario, outcome: &Outcome, path: &Path) -> Result<(), S
         (None, None) => (0..n.min(3)).collect(),
     };
     let d = scenario.dimensions;
-    let mut series: Vec<(String, Vec<(f64, f64)>, bool)> = Vec::new();
+    let mut series: Vec<Series> = Vec::new();
     for &p in &chosen {
         for k in 0..d {
             let points: Vec<(f64, f64)> =

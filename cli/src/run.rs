@@ -148,17 +148,20 @@ pub fn all_particles(scenario: &Scenario) -> (Vec<ParticleSpec>, Option<Lattice>
     (particles, lattice)
 }
 
+/// A built system and its lattice.
+pub type Built<S, const D: usize> = (DynSystem<S, Forces<S, D>, D>, Option<Lattice>);
+
 /// Builds the system in `S` (after the lattice's initial relaxation).
 ///
 /// # Errors
 ///
 /// As [`run`].
-pub fn build<S: Scalar, const D: usize>(
-    scenario: &Scenario,
-) -> Result<(DynSystem<S, Forces<S, D>, D>, Option<Lattice>), ScenarioError> {
+pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, D>, ScenarioError> {
     let (mut specs, lattice) = all_particles(scenario);
-    if let (Some(l), Some(spec)) = (&lattice, &scenario.lattice) {
-        if spec.relax > 0 {
+    if let (Some(l), Some(spec)) = (&lattice, &scenario.lattice)
+        && spec.relax > 0
+    {
+        {
             let mut positions: Vec<Vec<f64>> = specs.iter().map(|p| p.position.clone()).collect();
             let free: Vec<bool> = (0..specs.len()).map(|i| i < l.block.len() && specs[i].mass.is_some()).collect();
             l.relax(&mut positions, &free, &l.block, spec.relax);
@@ -321,8 +324,10 @@ fn simulate<S: Scalar, const D: usize, I: Integrator<S, D>>(
         Ok(())
     };
     let relax_frame = |sys: &mut DynSystem<S, Forces<S, D>, D>| -> Result<(), ScenarioError> {
-        if let (Some(l), Some(spec)) = (&lattice, lattice_spec) {
-            if spec.relax_each_frame > 0 {
+        if let (Some(l), Some(spec)) = (&lattice, lattice_spec)
+            && spec.relax_each_frame > 0
+        {
+            {
                 let mut positions: Vec<Vec<f64>> =
                     sys.positions().iter().map(|p| p.iter().map(|c| c.to_f64()).collect()).collect();
                 let held = if spec.block.is_some() { &l.block } else { &no_hold };
