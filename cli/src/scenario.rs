@@ -605,10 +605,11 @@ fn lattice(src: &Source<'_>, l: &Spanned<RawLattice>, dims: usize) -> Result<Lat
         Some(m) => src.positive(m, "lattice.mass")?,
         None => 1.0,
     };
-    if let Some(m) = &raw.motion {
-        if m.get_ref() == "bend" && dims != 3 {
-            return src.err(m.span(), "lattice.motion", "the bend needs simulation.dimensions = 3");
-        }
+    if let Some(m) = &raw.motion
+        && m.get_ref() == "bend"
+        && dims != 3
+    {
+        return src.err(m.span(), "lattice.motion", "the bend needs simulation.dimensions = 3");
     }
     Ok(LatticeSpec {
         cells: c,
