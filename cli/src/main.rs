@@ -267,7 +267,7 @@ fn compare(path: &Path, set: &[String]) -> Result<(), Failure> {
         }
         Err(e) => return Err(Failure::usage(path, e)),
     };
-    println!("{:8} {:>16} {:>10}  {}", "scalar", "max |x - x_f64|", "frames", "status");
+    println!("{:8} {:>16} {:>10}  status", "scalar", "max |x - x_f64|", "frames");
     for (kind, outcome) in &runs {
         match outcome {
             Err(e) => println!("{:8} {:>16} {:>10}  not representable: {e}", kind.name(), "-", 0),
