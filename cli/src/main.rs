@@ -91,9 +91,8 @@ impl Failure {
 fn load(path: &Path, set: &[String]) -> Result<Scenario, Failure> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| Failure { code: 2, message: format!("{}: cannot read: {e}", path.display()) })?;
-    let text = scenario::apply_overrides(&text, set).map_err(|e| Failure::usage(path, &e))?;
     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
-    let scenario = scenario::parse(&text, stem).map_err(|e| Failure::usage(path, &e))?;
+    let scenario = scenario::parse_with_overrides(&text, set, stem).map_err(|e| Failure::usage(path, &e))?;
     Ok(scenario)
 }
 
@@ -219,9 +218,10 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                 .flatten()
                 .collect();
                 eprintln!(
-                    "{}: {} frames in {:.2} s{}{}",
+                    "{}: {} sub-steps, {} frames in {:.2} s{}{}",
                     s.name,
-                    outcome.frames.len().max(1),
+                    outcome.steps,
+                    outcome.recorded,
                     start.elapsed().as_secs_f64(),
                     if written.is_empty() { String::new() } else { format!(", wrote {}", written.join(", ")) },
                     if outcome.failure.is_some() { " (up to the last good frame)" } else { "" }

@@ -62,8 +62,12 @@ impl std::fmt::Display for Failure {
 /// A finished (or stopped) run.
 #[derive(Clone, Debug)]
 pub struct Outcome {
-    /// The recorded frames, up to the last good one.
+    /// The recorded frames, up to the last good one (empty unless `keep_frames`).
     pub frames: Vec<Frame>,
+    /// Frames recorded (written to CSV or kept).
+    pub recorded: usize,
+    /// Sub-steps completed.
+    pub steps: usize,
     /// Set when the simulation failed.
     pub failure: Option<Failure>,
     /// The lattice, for face topology.
@@ -281,6 +285,7 @@ fn simulate<S: Scalar, const D: usize, I: Integrator<S, D>>(
     let dt64 = dt.to_f64();
     let io = |e: std::io::Error| config("--csv", format!("cannot write: {e}"));
     let mut frames = Vec::new();
+    let mut recorded = 0;
     let mut text = String::new();
     if let Some(w) = options.csv.as_mut() {
         w.write_all(csv_header(D).as_bytes()).map_err(io)?;
@@ -303,6 +308,7 @@ fn simulate<S: Scalar, const D: usize, I: Integrator<S, D>>(
                 velocities: padded(sys.velocities()),
             });
         }
+        recorded += 1;
         Ok(())
     };
     let lattice_spec = scenario.lattice.as_ref();
@@ -347,11 +353,13 @@ fn simulate<S: Scalar, const D: usize, I: Integrator<S, D>>(
     record(&sys, 0, 0.0, &mut options)?;
     let mut failure = None;
     let mut frame = 0;
+    let mut done = 0;
     for step in 0..scenario.steps {
         if let Err(error) = sys.step(&mut integrator, dt) {
             failure = Some(Failure { substep: step, error });
             break;
         }
+        done = step + 1;
         if (step + 1) % scenario.output_every == 0 {
             frame += 1;
             prescribe(&mut sys, frame)?;
@@ -360,7 +368,7 @@ fn simulate<S: Scalar, const D: usize, I: Integrator<S, D>>(
         }
         (options.progress)(step + 1);
     }
-    Ok(Outcome { frames, failure, lattice })
+    Ok(Outcome { frames, recorded, steps: done, failure, lattice })
 }
 
 /// Builds the scenario's system (in its own scalar and dimension) without running it: every

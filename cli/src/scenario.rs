@@ -426,7 +426,85 @@ fn set_in(table: &mut dyn toml_edit::TableLike, path: &[&str], value: toml_edit:
 
 fn parse_error(text: &str, message: &str, span: Option<std::ops::Range<usize>>) -> ScenarioError {
     let src = Source { text };
-    ScenarioError { line: span.map(|s| src.line(s.start)), field: None, message: message.trim().replace('\n', " ") }
+    let line = span.as_ref().map(|s| src.line(s.start));
+    let field = line.and_then(|l| field_at(text, l));
+    ScenarioError { line, field, message: message.trim().replace('\n', " ") }
+}
+
+/// The dotted name of the key defined on `line` (1-based): the nearest table header above it
+/// and the key before `=` (array-of-tables entries get their index), when the line has one.
+fn field_at(text: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let here = lines.get(line.checked_sub(1)?)?;
+    let key = here.split_once('=').map(|(k, _)| k.trim()).filter(|k| !k.is_empty() && !k.starts_with('['));
+    let mut header: Option<String> = None;
+    for (i, l) in lines.iter().enumerate().take(line).rev() {
+        let t = l.trim();
+        if let Some(name) = t.strip_prefix("[[").and_then(|r| r.split_once("]]")).map(|(n, _)| n.trim()) {
+            // index = number of earlier headers with the same name
+            let index = lines[..i]
+                .iter()
+                .filter(|x| {
+                    x.trim()
+                        .strip_prefix("[[")
+                        .is_some_and(|r| r.starts_with(name) && r[name.len()..].trim_start().starts_with("]]"))
+                })
+                .count();
+            header = Some(format!("{name}[{index}]"));
+            break;
+        }
+        if let Some(name) = t.strip_prefix('[').and_then(|r| r.split_once(']')).map(|(n, _)| n.trim()) {
+            header = Some(name.to_owned());
+            break;
+        }
+    }
+    match (header, key) {
+        (Some(h), Some(k)) => Some(format!("{h}.{k}")),
+        (None, Some(k)) => Some(k.to_owned()),
+        (Some(h), None) => Some(h),
+        (None, None) => None,
+    }
+}
+
+/// Parses and validates `text` after applying `overrides` (as [`apply_overrides`]). Errors
+/// name lines of the original text: a field set by `--set` is reported as that option, and
+/// any other field at its line in the original (the overrides may have shifted lines).
+///
+/// # Errors
+///
+/// As [`parse`] and [`apply_overrides`].
+pub fn parse_with_overrides(text: &str, overrides: &[String], default_name: &str) -> Result<Scenario, ScenarioError> {
+    if overrides.is_empty() {
+        return parse(text, default_name);
+    }
+    let modified = apply_overrides(text, overrides)?;
+    parse(&modified, default_name).map_err(|mut e| {
+        let Some(field) = e.field.clone() else { return e };
+        if let Some(o) = overrides.iter().find(|o| o.split_once('=').is_some_and(|(k, _)| bracketed(k.trim()) == field))
+        {
+            e.line = None;
+            e.field = Some(format!("--set {o}"));
+        } else {
+            e.line = (1..=text.lines().count()).find(|&l| field_at(text, l).as_deref() == Some(field.as_str()));
+        }
+        e
+    })
+}
+
+/// `particle.0.mass` as the validator names it, `particle[0].mass`.
+fn bracketed(key: &str) -> String {
+    let mut out = String::new();
+    for part in key.split('.') {
+        if !out.is_empty() && part.parse::<usize>().is_ok() {
+            out.push_str(&format!("[{part}]"));
+        } else {
+            if !out.is_empty() {
+                out.push('.');
+            }
+            out.push_str(part);
+        }
+    }
+    out
 }
 
 /// Parses and validates a scenario.

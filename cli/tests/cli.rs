@@ -1,0 +1,431 @@
+//! End-to-end tests of the `mote` binary: every command, every shipped scenario, every error path.
+
+use std::path::{Path, PathBuf};
+
+use assert_cmd::Command;
+use fixed::types::I16F16;
+use predicates::prelude::*;
+
+fn mote() -> Command {
+    Command::cargo_bin("mote").unwrap()
+}
+
+fn scenarios() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios")
+}
+
+fn scenario(name: &str) -> PathBuf {
+    scenarios().join(format!("{name}.toml"))
+}
+
+/// Writes `text` as a scenario file in `dir`.
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const OSC: &str = "[simulation]\nscalar = \"f64\"\ndimensions = 1\nintegrator = \"forward-euler\"\ndt = 0.01\nsteps = 100\n\n[[particle]]\nposition = [1.0]\nmass = 1.0\n\n[[anchor]]\nparticle = 0\nat = [0.0]\nstiffness = 4.0\ndamping = 0.4\n";
+
+fn csv_rows(path: &Path) -> Vec<Vec<String>> {
+    std::fs::read_to_string(path).unwrap().lines().skip(1).map(|l| l.split(',').map(str::to_owned).collect()).collect()
+}
+
+/// Every shipped scenario runs, writing CSV, USD and PNG with the expected shape.
+#[test]
+fn every_shipped_scenario_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut names: Vec<String> = std::fs::read_dir(scenarios())
+        .unwrap()
+        .filter_map(|e| e.ok()?.path().file_stem()?.to_str().map(str::to_owned))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 9, "{names:?}");
+    for name in &names {
+        mote().args(["run", "--quiet", "--out"]).arg(dir.path()).arg(scenario(name)).assert().success();
+        let text = std::fs::read_to_string(scenario(name)).unwrap();
+        let dims = if text.contains("dimensions = 1") {
+            1
+        } else if text.contains("dimensions = 2") {
+            2
+        } else {
+            3
+        };
+        let csv = std::fs::read_to_string(dir.path().join(format!("{name}.csv"))).unwrap();
+        let header = ["frame,time,particle,x", "frame,time,particle,x,y", "frame,time,particle,x,y,z"][dims - 1];
+        assert!(csv.starts_with(&format!("{header},v")), "{name}: {}", csv.lines().next().unwrap());
+        assert_eq!(csv.lines().next().unwrap().split(',').count(), 3 + 2 * dims);
+        let usd = std::fs::read_to_string(dir.path().join(format!("{name}.usda"))).unwrap();
+        assert!(usd.starts_with("#usda 1.0"));
+        assert!(usd.contains(if text.contains("[lattice]") { "def Mesh" } else { "def Points" }), "{name}");
+        let png = std::fs::read(dir.path().join(format!("{name}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+    }
+}
+
+/// The main demo (the seed's pinch, latticeMeshElasticityTest2): 401 frames of 1681 nodes, the
+/// boundary fixed, the block released and falling back, energy-like motion decaying.
+#[test]
+fn the_pinch_demo_matches_the_seed_setup() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("pinch.csv");
+    mote()
+        .args(["run", "--quiet", "--csv"])
+        .arg(&csv)
+        .arg(scenario("lattice-mesh-elasticity-test2"))
+        .assert()
+        .success();
+    let rows = csv_rows(&csv);
+    assert_eq!(rows.len(), 401 * 1681);
+    let z = |frame: usize, node: usize| rows[frame * 1681 + node][5].parse::<f32>().unwrap();
+    let centre = 20 * 41 + 20;
+    assert_eq!(z(0, centre), 0.5); // lifted by dx * 0.25 * 80
+    assert!(z(0, centre - 41 * 3) > 0.0 && z(0, centre - 41 * 3) < 0.5); // relaxed around the held block
+    assert!(z(400, centre).abs() < 0.25); // released: fell back
+    for frame in [0, 200, 400] {
+        assert_eq!(z(frame, 0), 0.0); // boundary pinned
+        // time = sub-steps * dt, dt being the f32 value of 0.01
+        let time = rows[frame * 1681][1].parse::<f64>().unwrap();
+        assert!((time - (frame * 10) as f64 * f64::from(0.01_f32)).abs() < 1e-12, "{time}");
+    }
+}
+
+/// CSV numbers parse back to exactly the scalar's values.
+#[test]
+fn csv_numbers_round_trip() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "osc.toml", OSC);
+    for (scalar, check) in [
+        ("f64", Box::new(|s: &str| s.parse::<f64>().unwrap().to_string() == s) as Box<dyn Fn(&str) -> bool>),
+        ("f32", Box::new(|s: &str| s.parse::<f32>().unwrap().to_string() == s)),
+        ("q16.16", Box::new(|s: &str| s.parse::<I16F16>().unwrap().to_string() == s)),
+    ] {
+        let csv = dir.path().join(format!("{scalar}.csv"));
+        mote()
+            .args(["run", "--quiet", "--csv"])
+            .arg(&csv)
+            .arg(&path)
+            .arg("--set")
+            .arg(format!("simulation.scalar=\"{scalar}\""))
+            .assert()
+            .success();
+        let rows = csv_rows(&csv);
+        assert_eq!(rows.len(), 101);
+        for row in &rows {
+            for value in &row[3..] {
+                assert!(check(value), "{scalar}: {value} does not round-trip");
+            }
+        }
+        // frame 1 is one Forward Euler step from (1, 0): x = 1, v = -0.04
+        assert_eq!(rows[1][3].parse::<f64>().unwrap(), 1.0);
+        assert!((rows[1][4].parse::<f64>().unwrap() + 0.04).abs() < 1e-4);
+    }
+}
+
+#[test]
+fn csv_to_stdout_and_selected_outputs_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "osc.toml", OSC);
+    let out = mote().args(["run", "--quiet", "--csv", "-"]).arg(&path).current_dir(dir.path()).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.lines().count(), 102);
+    assert!(text.starts_with("frame,time,particle,x,vx\n0,0,0,1,0\n"));
+    assert!(!dir.path().join("out").exists(), "explicit outputs only");
+    let usd = dir.path().join("only.usda");
+    mote().args(["run", "--quiet", "--usd"]).arg(&usd).arg(&path).current_dir(dir.path()).assert().success();
+    assert!(usd.exists() && !dir.path().join("out").exists());
+    mote()
+        .args(["run", "--no-output"])
+        .arg(&path)
+        .current_dir(dir.path())
+        .assert()
+        .success()
+        .stderr(predicate::str::contains("100 sub-steps, 101 frames"));
+    assert!(!dir.path().join("out").exists());
+}
+
+#[test]
+fn set_overrides_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "osc.toml", OSC);
+    let csv = dir.path().join("o.csv");
+    mote()
+        .args(["run", "--quiet", "--csv"])
+        .arg(&csv)
+        .arg(&path)
+        .args(["--set", "simulation.dt=0.005", "--set", "simulation.steps=10", "--set", "particle.0.mass=2.0"])
+        .assert()
+        .success();
+    let rows = csv_rows(&csv);
+    assert_eq!(rows.len(), 11);
+    assert_eq!(rows[10][1], "0.05");
+    // v1 = -dt k x0 / m = -0.005 * 4 / 2
+    assert_eq!(rows[1][4].parse::<f64>().unwrap(), -0.01);
+}
+
+#[test]
+fn check_advise_compare() {
+    mote()
+        .arg("check")
+        .arg(scenario("lattice-mesh-elasticity-test2"))
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("ok (1681 particles, 3D, f32, forward-euler, dt 0.01, 4000 steps)"));
+    mote()
+        .arg("advise")
+        .arg(scenario("oscillator-underdamped"))
+        .assert()
+        .success()
+        .stdout(predicate::str::is_match(r"forward-euler +1\.000000e-1  dt inside").unwrap())
+        .stdout(predicate::str::contains("rk4"));
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "osc.toml", OSC);
+    mote()
+        .arg("advise")
+        .arg(&path)
+        .args(["--set", "simulation.dt=0.2"])
+        .assert()
+        .success()
+        .stdout(predicate::str::is_match(r"forward-euler +1\.000000e-1  dt OUTSIDE").unwrap());
+    mote()
+        .arg("compare")
+        .arg(scenario("oscillator-underdamped"))
+        .assert()
+        .success()
+        .stdout(predicate::str::is_match(r"f64 +0\.000e0 +1001  finite and in range").unwrap())
+        .stdout(predicate::str::is_match(r"f32 +[0-9.]+e-[5-9] +1001  finite and in range").unwrap())
+        .stdout(predicate::str::is_match(r"q16\.16 +[0-9.]+e-[2-4] +1001  finite and in range").unwrap());
+    // compare reports a format that overflows
+    mote()
+        .arg("compare")
+        .arg(&path)
+        .args(["--set", "particle.0.position=[30000.0]"])
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("q16.16").and(predicate::str::contains("FAILED at sub-step 0")));
+}
+
+/// With `--set`, errors still name lines of the original file, or the option itself.
+#[test]
+fn overrides_keep_original_line_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "osc.toml", &OSC.replace("mass = 1.0", "mass = -1.0"));
+    mote()
+        .arg("check")
+        .arg(&path)
+        .args(["--set", "simulation.output_every=2"]) // a new key: shifts lines in the edited text
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("line 10: particle[0].mass: must be greater than zero"));
+    mote()
+        .arg("check")
+        .arg(&path)
+        .args(["--set", "particle.0.mass=-2.0"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--set particle.0.mass=-2.0: must be greater than zero (got -2)"));
+}
+
+/// Every rejection exits 2 with a message naming the field and line, and creates no file.
+#[test]
+fn bad_scenarios_exit_2_naming_field_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, &str, &str, &str); 16] = [
+        ("mass = 1.0", "mass = -1.0", "line 10: particle[0].mass: must be greater than zero (got -1)", "negative mass"),
+        ("mass = 1.0", "mass = nan", "line 10: particle[0].mass: must be finite", "NaN mass"),
+        ("mass = 1.0\n", "", "line 9: particle[0].mass: missing", "missing mass"),
+        ("dt = 0.01", "dt = 0.0", "line 5: simulation.dt: must be greater than zero", "zero dt"),
+        ("dt = 0.01", "dt = \"x\"", "line 5: simulation.dt: invalid type: string \"x\", expected f64", "dt type"),
+        (
+            "dimensions = 1",
+            "dimensions = 4",
+            "line 3: simulation.dimensions: must be between 1 and 3 (got 4)",
+            "dimensions",
+        ),
+        (
+            "\"f64\"",
+            "\"f16\"",
+            "line 2: simulation.scalar: unknown value \"f16\"; expected one of f32, f64, q16.16, q8.24",
+            "scalar",
+        ),
+        (
+            "\"forward-euler\"",
+            "\"leapfrog\"",
+            "line 4: simulation.integrator: unknown value \"leapfrog\"",
+            "integrator",
+        ),
+        ("particle = 0", "particle = 3", "line 13: anchor[0].particle: particle index 3 out of range", "index"),
+        (
+            "stiffness = 4.0",
+            "stiffness = -4.0",
+            "line 15: anchor[0].stiffness: must not be negative (got -4)",
+            "stiffness",
+        ),
+        ("stiffness = 4.0", "stiffnes = 4.0", "line 15: anchor[0].stiffnes: unknown field `stiffnes`", "unknown field"),
+        (
+            "at = [0.0]",
+            "at = [0.0, 1.0]",
+            "line 14: anchor[0].at: must have 1 numbers, one per dimension (got 2)",
+            "vector length",
+        ),
+        ("steps = 100", "steps = -1", "line 6: simulation.steps: must be between 0", "steps"),
+        ("[[anchor]]", "[[anchor]", "line 12:", "syntax"),
+        (
+            "damping = 0.4",
+            "damping = 0.4\n\n[[spring]]\na = 0\nb = 0\nstiffness = 1.0",
+            "line 20: spring[0].b: a spring cannot connect particle 0 to itself",
+            "self spring",
+        ),
+        (
+            "mass = 1.0",
+            "mass = 1.0\n\n[[particle]]\nposition = [2.0]\nmass = 1.0\n\n[[spring]]\na = 0\nb = 1\nstiffness = 1.0\nrest_length = -1.0",
+            "rest_length: must not be negative",
+            "rest length",
+        ),
+    ];
+    for (from, to, message, what) in cases {
+        assert!(OSC.contains(from), "{what}");
+        let path = write(dir.path(), "bad.toml", &OSC.replacen(from, to, 1));
+        for command in ["check", "run"] {
+            let out_dir = dir.path().join("out");
+            mote()
+                .arg(command)
+                .arg(&path)
+                .args(if command == "run" { vec!["--out".to_owned(), out_dir.display().to_string()] } else { vec![] })
+                .assert()
+                .code(2)
+                .stderr(predicate::str::contains(message).and(predicate::str::contains("bad.toml")));
+            assert!(!out_dir.exists(), "{what}: {command} created outputs");
+        }
+    }
+    // values the scalar cannot hold, and bad --set keys and files
+    let path = write(dir.path(), "osc.toml", OSC);
+    let fail = |args: &[&str], message: &str| {
+        mote().args(args).arg(&path).assert().code(2).stderr(predicate::str::contains(message));
+    };
+    fail(
+        &["check", "--set", "particle.0.position=[40000.0]", "--set", "simulation.scalar=\"q16.16\""],
+        "particle[0].position: 40000 cannot be represented in q16.16",
+    );
+    fail(&["check", "--set", "particle.0.mass=0.00001", "--set", "simulation.scalar=\"q16.16\""], "particle[0].mass");
+    fail(&["check", "--set", "nothing.dt=1"], "--set nothing.dt=1: no table \"nothing\"");
+    fail(&["check", "--set", "simulation.dt"], "expected KEY=VALUE");
+    fail(&["check", "--set", "particle.9.mass=1"], "index 9 out of range");
+    fail(&["check", "--set", "simulation.dt=@"], "VALUE is not a TOML value");
+    mote().args(["check", "/nonexistent.toml"]).assert().code(2).stderr(predicate::str::contains("cannot read"));
+    mote().args(["frobnicate"]).assert().code(2);
+    mote().assert().code(2);
+    // lattice errors
+    let lattice = std::fs::read_to_string(scenario("lattice-mesh-elasticity-test4")).unwrap();
+    let path = write(dir.path(), "l.toml", &lattice.replace("faces = \"triangles\"", "faces = \"hexagons\""));
+    mote()
+        .arg("check")
+        .arg(&path)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("lattice.faces: unknown value \"hexagons\""));
+    let path = write(dir.path(), "l.toml", &lattice.replace("faces = \"triangles\"", "motion = \"bend\""));
+    mote()
+        .arg("check")
+        .arg(&path)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("lattice.motion: the bend needs simulation.dimensions = 3"));
+    let path = write(dir.path(), "l.toml", &lattice.replace("cells = [40, 40]", "cells = [40, 0]"));
+    mote()
+        .arg("check")
+        .arg(&path)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("lattice.cells[1]: must be between 1 and 4000"));
+}
+
+/// Divergence and overflow exit 3, name the sub-step, particle and reason, and keep the outputs
+/// up to the last good frame.
+#[test]
+fn failures_exit_3_and_keep_good_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "osc.toml", OSC);
+    let csv = dir.path().join("d.csv");
+    let usd = dir.path().join("d.usda");
+    mote()
+        .args(["run", "--quiet", "--csv"])
+        .arg(&csv)
+        .arg("--usd")
+        .arg(&usd)
+        .arg(&path)
+        .args(["--set", "anchor.0.stiffness=1e30", "--set", "simulation.dt=1.0", "--set", "simulation.steps=1000"])
+        .assert()
+        .code(3)
+        .stderr(
+            predicate::str::is_match(
+                r"simulation failed at sub-step \d+: particle 0: diverged \(non-finite position or velocity\)",
+            )
+            .unwrap(),
+        );
+    let rows = csv_rows(&csv);
+    assert!(rows.len() > 2 && rows.len() < 1001, "{}", rows.len());
+    assert!(rows.iter().flatten().skip(3).all(|v| v.parse::<f64>().unwrap().is_finite()));
+    assert!(std::fs::read_to_string(&usd).unwrap().contains(&format!("endTimeCode = {}", rows.len() - 1)));
+    mote()
+        .args(["run", "--quiet", "--no-output"])
+        .arg(&path)
+        .args([
+            "--set",
+            "simulation.scalar=\"q16.16\"",
+            "--set",
+            "anchor.0.stiffness=4000",
+            "--set",
+            "simulation.dt=0.05",
+        ])
+        .assert()
+        .code(3)
+        .stderr(predicate::str::contains("simulation failed at sub-step 2: particle 0: fixed-point overflow"));
+}
+
+/// The .usda files open in the real USD library (usd-core), when CI provides it through
+/// MOTE_PYTHON (a Python with `pxr`).
+#[test]
+fn usd_opens_in_pxr() {
+    let Ok(python) = std::env::var("MOTE_PYTHON") else {
+        eprintln!("MOTE_PYTHON not set: skipping the usd-core check (CI sets it)");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/read_usd.py");
+    let cases = [
+        ("lattice-mesh", "Mesh", 1681, 51, Some(1600)),
+        ("lattice-mesh-elasticity-test4", "Mesh", 1681, 401, Some(3200)),
+        ("hanging-chain", "Points", 10, 501, None),
+        ("oscillator-underdamped", "Points", 1, 1001, None),
+    ];
+    for (name, prim, points, frames, faces) in cases {
+        let usd = dir.path().join(format!("{name}.usda"));
+        mote().args(["run", "--quiet", "--usd"]).arg(&usd).arg(scenario(name)).assert().success();
+        let mut cmd = std::process::Command::new(&python);
+        cmd.arg(&script).arg(&usd).arg(prim).arg(points.to_string()).arg(frames.to_string());
+        if let Some(f) = faces {
+            cmd.arg(f.to_string());
+        }
+        let out = cmd.output().unwrap();
+        assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(String::from_utf8_lossy(&out.stdout).starts_with("ok "));
+    }
+}
+
+/// The prescribed bend puts the sheet on a half-cylinder at the last frame.
+#[test]
+fn the_bend_ends_on_a_half_cylinder() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("bend.csv");
+    mote().args(["run", "--quiet", "--csv"]).arg(&csv).arg(scenario("lattice-mesh")).assert().success();
+    let rows = csv_rows(&csv);
+    let last = &rows[50 * 1681..];
+    let radius = 40.0 * 0.025 / std::f64::consts::PI;
+    for row in last {
+        let (x, z) = (row[3].parse::<f64>().unwrap(), row[5].parse::<f64>().unwrap());
+        // on the circle of radius r centred at (0, r)
+        assert!((x.hypot(z - radius) - radius).abs() < 1e-5, "{x} {z}");
+    }
+}
