@@ -1,0 +1,79 @@
+//! Stable regression tests for the fuzz targets: every input the fuzzers ever failed on
+//! (`tests/fuzz_regressions/`, named `TARGET-what`) replayed through the same harness code
+//! (`fuzz/src/step.rs`, included here), plus the same invariants as proptest properties over
+//! arbitrary bytes, so that `cargo test` checks them on every run.
+
+#[path = "../fuzz/src/step.rs"]
+#[allow(dead_code, clippy::all, clippy::pedantic)]
+mod step;
+
+use fixed::types::{I8F24, I16F16};
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngSeed};
+use step::{differential, energy, run, steps};
+
+fn replay(target: &str, data: &[u8]) {
+    match target {
+        "step_f32" => run(data, |u| by_dimension!(u, steps::<f32>)),
+        "step_fixed" => {
+            run(
+                data,
+                |u| if u.arbitrary()? { by_dimension!(u, steps::<I16F16>) } else { by_dimension!(u, steps::<I8F24>) },
+            )
+        }
+        "energy" => run(data, |u| match u.int_in_range(1..=3u8)? {
+            1 => energy::<1>(u),
+            2 => energy::<2>(u),
+            _ => energy::<3>(u),
+        }),
+        "differential" => run(data, |u| match u.int_in_range(1..=3u8)? {
+            1 => differential::<1>(u),
+            2 => differential::<2>(u),
+            _ => differential::<3>(u),
+        }),
+        "scenario" => {} // replayed by cli/tests/fuzz_scenario.rs (needs the host tool)
+        other => panic!("unknown fuzz target {other}"),
+    }
+}
+
+#[test]
+fn every_recorded_fuzz_input_passes() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_regressions");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_str().unwrap().to_owned();
+        let target = name.split('-').next().unwrap();
+        replay(target, &std::fs::read(&path).unwrap());
+        count += 1;
+    }
+    assert!(count >= 2, "regression inputs missing from {}", dir.display());
+}
+
+fn config() -> Config {
+    Config { cases: 128, rng_seed: RngSeed::Fixed(0x6675_7a7a), failure_persistence: None, ..Config::default() }
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn step_f32_invariants(data in prop::collection::vec(any::<u8>(), 0..1024)) {
+        replay("step_f32", &data);
+    }
+
+    #[test]
+    fn step_fixed_invariants(data in prop::collection::vec(any::<u8>(), 0..1024)) {
+        replay("step_fixed", &data);
+    }
+
+    #[test]
+    fn energy_invariants(data in prop::collection::vec(any::<u8>(), 0..1024)) {
+        replay("energy", &data);
+    }
+
+    #[test]
+    fn differential_invariants(data in prop::collection::vec(any::<u8>(), 0..1024)) {
+        replay("differential", &data);
+    }
+}
