@@ -99,7 +99,7 @@ pub trait Scalar:
 }
 
 macro_rules! impl_float {
-    ($t:ty, $name:literal, $sqrt:expr) => {
+    ($t:ty, $bits:ty, $name:literal, $sqrt:expr) => {
         impl Scalar for $t {
             const ZERO: Self = 0.0;
             const ONE: Self = 1.0;
@@ -133,7 +133,10 @@ macro_rules! impl_float {
             }
             #[inline(always)]
             fn is_finite(self) -> bool {
-                <$t>::is_finite(self)
+                // On the exponent bits, not a float comparison: on cores without an FPU a
+                // comparison is a soft-float library call.
+                const EXPONENT: $bits = (<$bits>::MAX >> 1) & !((1 << (<$t>::MANTISSA_DIGITS - 1)) - 1);
+                self.to_bits() & EXPONENT != EXPONENT
             }
             #[inline]
             #[allow(clippy::cast_possible_truncation)]
@@ -150,10 +153,10 @@ macro_rules! impl_float {
 }
 
 #[cfg(not(feature = "micromath"))]
-impl_float!(f32, "f32", libm::sqrtf);
+impl_float!(f32, u32, "f32", libm::sqrtf);
 #[cfg(feature = "micromath")]
-impl_float!(f32, "f32", |x: f32| micromath::F32(x).sqrt().0);
-impl_float!(f64, "f64", libm::sqrt);
+impl_float!(f32, u32, "f32", |x: f32| micromath::F32(x).sqrt().0);
+impl_float!(f64, u64, "f64", libm::sqrt);
 
 /// Round-half-to-even fixed-point product of raw bits `a * b >> frac`, `None` if the rounded
 /// result does not fit. Symmetric (`mul(-a, b) == -mul(a, b)`) and unbiased, unlike truncation,
@@ -251,6 +254,22 @@ const fn fixed_name(int_bits: u32, frac_bits: u32) -> &'static str {
 mod tests {
     use super::*;
     use fixed::types::{I8F24, I16F16};
+
+    #[test]
+    fn float_finiteness_by_bits() {
+        for x in [0.0_f32, -0.0, 1.0, f32::MAX, f32::MIN_POSITIVE, 1e-45, -3.5] {
+            assert!(Scalar::is_finite(x), "{x}");
+        }
+        for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -f32::NAN] {
+            assert!(!Scalar::is_finite(x), "{x}");
+        }
+        for x in [0.0_f64, f64::MAX, -f64::MIN_POSITIVE, 5e-324] {
+            assert!(Scalar::is_finite(x), "{x}");
+        }
+        for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert!(!Scalar::is_finite(x), "{x}");
+        }
+    }
 
     #[test]
     fn fixed_conversion_never_panics() {

@@ -250,7 +250,10 @@ pub struct System<S, F, const N: usize, const D: usize, const K: usize = 1> {
 }
 
 impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize> System<S, F, N, D> {
-    /// Builds a system from its particles and forces, validating everything a step relies on.
+    /// Builds a system from its particles and forces, validating everything a step relies on,
+    /// with one scratch buffer (enough for [`ForwardEuler`](crate::ForwardEuler) and
+    /// [`SymplecticEuler`](crate::SymplecticEuler); see [`with_buffers`](System::with_buffers)
+    /// and [`with_scratch`](System::with_scratch) for more).
     ///
     /// # Errors
     ///
@@ -258,7 +261,31 @@ impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize> System<S, F, N, 
     /// does not fit a fixed-point format, or the force's validation error (e.g. a spring index
     /// out of range).
     pub fn new(particles: [Particle<S, D>; N], forces: F) -> Result<Self, ConfigError> {
+        Self::with_buffers(&particles, forces)
+    }
+}
+
+impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize, const K: usize> System<S, F, N, D, K> {
+    /// Builds a system with `K` scratch buffers directly, from borrowed particles (no
+    /// intermediate copies of the particles or of the system: what a small-RAM target wants),
+    /// validating as [`new`](System::new) does.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use mote::{Drag, Particle, Rk4, System};
+    /// let particles = [Particle::free([0.0], [1.0], 1.0)?];
+    /// let mut sys: System<f32, _, 1, 1, 5> = System::with_buffers(&particles, Drag::new(0.1)?)?;
+    /// sys.step(&mut Rk4, 0.1)?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// As [`new`](System::new).
+    pub fn with_buffers(particles: &[Particle<S, D>; N], forces: F) -> Result<Self, ConfigError> {
         const { assert!(D >= 1, "a system needs at least one dimension") };
+        const { assert!(K >= 1, "a system needs at least one scratch buffer") };
         let mut inv_mass = [S::ZERO; N];
         for (i, (p, w)) in particles.iter().zip(inv_mass.iter_mut()).enumerate() {
             check_state(&p.position, &p.velocity).map_err(|e| at_index(e, i))?;
@@ -266,17 +293,15 @@ impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize> System<S, F, N, 
         }
         forces.validate(N)?;
         Ok(Self {
-            position: particles.map(|p| p.position),
-            velocity: particles.map(|p| p.velocity),
-            mass: particles.map(|p| p.mass),
+            position: core::array::from_fn(|i| particles[i].position),
+            velocity: core::array::from_fn(|i| particles[i].velocity),
+            mass: core::array::from_fn(|i| particles[i].mass),
             inv_mass,
             forces,
-            scratch: [[[S::ZERO; D]; N]; 1],
+            scratch: [[[S::ZERO; D]; N]; K],
         })
     }
-}
 
-impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize, const K: usize> System<S, F, N, D, K> {
     /// The same system with `K2` scratch buffers, for integrators that need more than one
     /// (their [`Integrator::SCRATCH`]). Extra buffers are zeroed; the state is unchanged.
     ///

@@ -156,7 +156,11 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     // the inner products (sums of squares) from underflowing to zero, and in floats from
     // overflowing.
     let doublings = normalise(r)?;
-    p.copy_from_slice(r);
+    // (a zip, not `copy_from_slice`: that panics on a length mismatch the optimiser cannot
+    // rule out here, and the panic-never link check in firmware/ would fail)
+    for (p, r) in p.iter_mut().zip(r.iter()) {
+        *p = *r;
+    }
     let mut rr = dot_all(r, r)?;
     let stop = rr.checked_mul(settings.cg_tolerance.checked_mul(settings.cg_tolerance).ok_or(none)?).ok_or(none)?;
     for _ in 0..settings.cg_iterations {

@@ -1,0 +1,135 @@
+//! The scenarios the firmware runs on every board and the host test runs on the PC: a damped
+//! oscillator and an 8 x 8 lattice (zero-rest-length springs, pinned boundary, lifted centre),
+//! in f32 and Q16.16, with Forward Euler and a higher-order integrator. Each reports an FNV-1a
+//! digest of the raw bits of its final state. Pure `no_std` code over `mote`; included by the
+//! host test with `#[path]`.
+
+use fixed::types::I16F16;
+use mote::{AnchorSpring, ForwardEuler, Integrator, Midpoint, Particle, Rk4, Scalar, Spring, StepError, System};
+
+/// Sub-steps per scenario.
+pub const STEPS: usize = 200;
+/// Lattice side (nodes).
+pub const SIDE: usize = 8;
+/// Lattice nodes.
+pub const NODES: usize = SIDE * SIDE;
+/// Springs of the lattice (to the 4 neighbours).
+pub const SPRINGS: usize = 2 * SIDE * (SIDE - 1);
+
+/// Raw bits of a scalar, for digests.
+pub trait RawBits: Scalar {
+    /// The value's bits.
+    fn raw(self) -> u32;
+}
+
+impl RawBits for f32 {
+    fn raw(self) -> u32 {
+        self.to_bits()
+    }
+}
+
+impl RawBits for I16F16 {
+    fn raw(self) -> u32 {
+        self.to_bits() as u32
+    }
+}
+
+/// FNV-1a over the little-endian bytes of every position and velocity component.
+pub fn digest<S: RawBits, const D: usize>(x: &[[S; D]], v: &[[S; D]]) -> u32 {
+    let mut h: u32 = 0x811c_9dc5;
+    for c in x.iter().chain(v).flatten() {
+        for b in c.raw().to_le_bytes() {
+            h ^= u32::from(b);
+            h = h.wrapping_mul(0x0100_0193);
+        }
+    }
+    h
+}
+
+fn s<S: Scalar>(x: f64) -> S {
+    // Every constant below fits both formats; ZERO is never reached.
+    S::from_f64(x).unwrap_or(S::ZERO)
+}
+
+/// The damped oscillator m = 1, k = 4, b = 0.4 from x = 1, v = 0.5, `STEPS` steps of 1/64.
+#[inline(never)]
+pub fn oscillator<S: RawBits, I: Integrator<S, 1>>(mut integrator: I) -> Result<u32, StepError> {
+    let particle = Particle::free([s(1.0)], [s(0.5)], S::ONE).map_err(|_| StepError::InvalidTimeStep)?;
+    let anchor = AnchorSpring::new(0, [S::ZERO], s(4.0), s(0.4)).map_err(|_| StepError::InvalidTimeStep)?;
+    let mut sys: System<S, _, 1, 1, 6> = System::with_buffers(&[particle], [anchor]).map_err(|_| StepError::InvalidTimeStep)?;
+    for _ in 0..STEPS {
+        sys.step(&mut integrator, s(1.0 / 64.0))?;
+    }
+    Ok(digest(sys.positions(), sys.velocities()))
+}
+
+/// The lattice's springs, borrowed by the system (so that they are built once, in place).
+pub type Springs<'a, S> = &'a [Spring<S>];
+
+/// The 8 x 8 lattice in 3D: spacing 1/8, boundary pinned, the 2 x 2 centre block lifted by 1/4,
+/// springs k = 1, b = 0.2 (relative), m = 1. Fills `springs` and `particles`.
+#[inline(never)]
+pub fn lattice_parts<S: Scalar>(springs: &mut [Spring<S>; SPRINGS], particles: &mut [Particle<S, 3>; NODES]) -> Result<(), StepError> {
+    let bad = |_| StepError::InvalidTimeStep;
+    let mut n = 0;
+    for i in 0..SIDE {
+        for j in 0..SIDE {
+            let id = i * SIDE + j;
+            let (k, b) = (s(1.0), s(0.2));
+            for other in [(i + 1 < SIDE).then_some(id + SIDE), (j + 1 < SIDE).then_some(id + 1)].into_iter().flatten() {
+                if let Some(slot) = springs.get_mut(n) {
+                    *slot = Spring::new(id, other, k).and_then(|x| x.with_damping(b)).map_err(bad)?;
+                    n += 1;
+                }
+            }
+        }
+    }
+    for (id, p) in particles.iter_mut().enumerate() {
+        let (i, j) = (id / SIDE, id % SIDE);
+        let lifted = (3..=4).contains(&i) && (3..=4).contains(&j);
+        let x = [s(i as f64 / 8.0), s(j as f64 / 8.0), if lifted { s(0.25) } else { S::ZERO }];
+        let boundary = i == 0 || j == 0 || i == SIDE - 1 || j == SIDE - 1;
+        *p = if boundary { Particle::pinned(x, [S::ZERO; 3]) } else { Particle::free(x, [S::ZERO; 3], S::ONE) }.map_err(bad)?;
+    }
+    Ok(())
+}
+
+/// Placeholder values to fill with [`lattice_parts`] (storage is declared by the caller, so
+/// that nothing large is returned by value: the Cortex-M0 board has 16 KiB of RAM).
+pub fn placeholders<S: Scalar>() -> Result<(Spring<S>, Particle<S, 3>), StepError> {
+    let spring = Spring::new(0, 1, S::ZERO).map_err(|_| StepError::InvalidTimeStep)?;
+    let particle = Particle::pinned([S::ZERO; 3], [S::ZERO; 3]).map_err(|_| StepError::InvalidTimeStep)?;
+    Ok((spring, particle))
+}
+
+/// The lattice stepped `STEPS` times by 0.01 with `I`, digest of the final state.
+#[inline(never)]
+pub fn lattice_run<S: RawBits, I: Integrator<S, 3>, const K: usize>(mut integrator: I) -> Result<u32, StepError> {
+    let (spring, particle) = placeholders::<S>()?;
+    let (mut springs, mut particles) = ([spring; SPRINGS], [particle; NODES]);
+    lattice_parts(&mut springs, &mut particles)?;
+    let mut sys: System<S, Springs<'_, S>, NODES, 3, K> = match System::with_buffers(&particles, &springs[..]) {
+        Ok(sys) => sys,
+        Err(_) => return Err(StepError::InvalidTimeStep),
+    };
+    for _ in 0..STEPS {
+        sys.step(&mut integrator, s(0.01))?;
+    }
+    Ok(digest(sys.positions(), sys.velocities()))
+}
+
+/// Runs every scenario, reporting `(name, digest or error)`.
+pub fn all(report: &mut dyn FnMut(&str, Result<u32, StepError>)) {
+    report("oscillator-f32-forward-euler", oscillator::<f32, _>(ForwardEuler));
+    report("oscillator-f32-rk4", oscillator::<f32, _>(Rk4));
+    report("oscillator-q16.16-forward-euler", oscillator::<I16F16, _>(ForwardEuler));
+    report("oscillator-q16.16-rk4", oscillator::<I16F16, _>(Rk4));
+    report("oscillator-f32-backward-euler", oscillator::<f32, _>(mote::BackwardEuler::default()));
+    report("lattice-f32-forward-euler", lattice_run::<f32, _, 1>(ForwardEuler));
+    report("lattice-f32-midpoint", lattice_run::<f32, _, 3>(Midpoint));
+    report("lattice-q16.16-forward-euler", lattice_run::<I16F16, _, 1>(ForwardEuler));
+    // The Cortex-M0 board's 16 KiB of RAM cannot hold this one (3 scratch buffers, Q16.16's
+    // deeper step) next to the construction's temporaries; see the README.
+    #[cfg(not(feature = "board-microbit"))]
+    report("lattice-q16.16-midpoint", lattice_run::<I16F16, _, 3>(Midpoint));
+}
