@@ -5,7 +5,7 @@
 //! as identical as Q16.16, and it is.
 
 #[path = "../firmware/src/scenarios.rs"]
-#[allow(dead_code)]
+#[allow(dead_code, unexpected_cfgs)] // the firmware's board features do not exist here
 mod scenarios;
 
 #[test]

@@ -2,11 +2,12 @@
 
 mod common;
 
+#[path = "../fuzz/src/step.rs"]
+#[allow(dead_code, unused_macros, clippy::all, clippy::pedantic)]
+mod harness;
+
 use fixed::types::I16F16;
-use mote::{
-    AnchorSpring, BackwardEuler, Drag, DynSystem, ForwardEuler, Gravity, Heun, ImplicitMidpoint, Midpoint, Particle,
-    Rk4, Scalar, Spring, StepError, SymplecticEuler, VelocityVerlet,
-};
+use mote::{AnchorSpring, Drag, DynSystem, ForwardEuler, Gravity, Particle, Scalar, Spring, StepError};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 
@@ -92,18 +93,10 @@ fn bits<S: Scalar>(sys: &DynSystem<S, Forces<S>, 2>) -> Vec<u64> {
     sys.positions().iter().chain(sys.velocities()).flatten().map(|c| c.to_f64().to_bits()).collect()
 }
 
-/// One step with integrator number `which` (0..8).
+/// One step with integrator number `which` (0..8): the fuzz harness's dispatcher.
 fn step_with<S: Scalar>(sys: &mut DynSystem<S, Forces<S>, 2>, which: usize, dt: S) -> Result<(), StepError> {
-    match which {
-        0 => sys.step(&mut ForwardEuler, dt),
-        1 => sys.step(&mut SymplecticEuler, dt),
-        2 => sys.step(&mut VelocityVerlet, dt),
-        3 => sys.step(&mut Midpoint, dt),
-        4 => sys.step(&mut Heun, dt),
-        5 => sys.step(&mut Rk4, dt),
-        6 => sys.step(&mut BackwardEuler::default(), dt),
-        _ => sys.step(&mut ImplicitMidpoint::default(), dt),
-    }
+    #[allow(clippy::cast_possible_truncation)]
+    harness::step_with(sys, (which % 8) as u8, dt, mote::SolverSettings::default())
 }
 
 /// Steps the case: every Ok leaves a finite state, every error leaves the state unchanged to the

@@ -56,7 +56,8 @@ fn s<S: Scalar>(x: f64) -> S {
 pub fn oscillator<S: RawBits, I: Integrator<S, 1>>(mut integrator: I) -> Result<u32, StepError> {
     let particle = Particle::free([s(1.0)], [s(0.5)], S::ONE).map_err(|_| StepError::InvalidTimeStep)?;
     let anchor = AnchorSpring::new(0, [S::ZERO], s(4.0), s(0.4)).map_err(|_| StepError::InvalidTimeStep)?;
-    let mut sys: System<S, _, 1, 1, 6> = System::with_buffers(&[particle], [anchor]).map_err(|_| StepError::InvalidTimeStep)?;
+    let mut sys: System<S, _, 1, 1, 6> =
+        System::with_buffers(&[particle], [anchor]).map_err(|_| StepError::InvalidTimeStep)?;
     for _ in 0..STEPS {
         sys.step(&mut integrator, s(1.0 / 64.0))?;
     }
@@ -69,7 +70,10 @@ pub type Springs<'a, S> = &'a [Spring<S>];
 /// The 8 x 8 lattice in 3D: spacing 1/8, boundary pinned, the 2 x 2 centre block lifted by 1/4,
 /// springs k = 1, b = 0.2 (relative), m = 1. Fills `springs` and `particles`.
 #[inline(never)]
-pub fn lattice_parts<S: Scalar>(springs: &mut [Spring<S>; SPRINGS], particles: &mut [Particle<S, 3>; NODES]) -> Result<(), StepError> {
+pub fn lattice_parts<S: Scalar>(
+    springs: &mut [Spring<S>; SPRINGS],
+    particles: &mut [Particle<S, 3>; NODES],
+) -> Result<(), StepError> {
     let bad = |_| StepError::InvalidTimeStep;
     let mut n = 0;
     for i in 0..SIDE {
@@ -89,7 +93,8 @@ pub fn lattice_parts<S: Scalar>(springs: &mut [Spring<S>; SPRINGS], particles: &
         let lifted = (3..=4).contains(&i) && (3..=4).contains(&j);
         let x = [s(i as f64 / 8.0), s(j as f64 / 8.0), if lifted { s(0.25) } else { S::ZERO }];
         let boundary = i == 0 || j == 0 || i == SIDE - 1 || j == SIDE - 1;
-        *p = if boundary { Particle::pinned(x, [S::ZERO; 3]) } else { Particle::free(x, [S::ZERO; 3], S::ONE) }.map_err(bad)?;
+        *p = if boundary { Particle::pinned(x, [S::ZERO; 3]) } else { Particle::free(x, [S::ZERO; 3], S::ONE) }
+            .map_err(bad)?;
     }
     Ok(())
 }
