@@ -196,14 +196,17 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
         } else {
             format!("spring[{}]", i - lattice_springs.len())
         };
+        let value = |v: f64, what: &str| scalar::<S>(v, &format!("{field}.{what}"));
+        let (rest, damping, axial) = (
+            value(s.rest_length, "rest_length")?,
+            value(s.damping, "damping")?,
+            value(s.axial_damping, "axial_damping")?,
+        );
         let spring = Spring::new(s.a, s.b, scalar(s.stiffness, &field)?)
-            .and_then(|x| x.with_rest_length(S::from_f64(s.rest_length).unwrap_or(S::ZERO)))
-            .and_then(|x| x.with_damping(S::from_f64(s.damping).unwrap_or(S::ZERO)))
-            .and_then(|x| x.with_axial_damping(S::from_f64(s.axial_damping).unwrap_or(S::ZERO)))
+            .and_then(|x| x.with_rest_length(rest))
+            .and_then(|x| x.with_damping(damping))
+            .and_then(|x| x.with_axial_damping(axial))
             .map_err(|e| library(&field, e))?;
-        for (v, what) in [(s.rest_length, "rest_length"), (s.damping, "damping"), (s.axial_damping, "axial_damping")] {
-            scalar::<S>(v, &format!("{field}.{what}"))?;
-        }
         springs.push(spring);
     }
     let mut anchors = Vec::new();
