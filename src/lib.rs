@@ -62,7 +62,7 @@ pub use diagnostics::Diagnostics;
 #[cfg(feature = "alloc")]
 pub use dyn_system::DynSystem;
 pub use error::{AdvanceError, ConfigError, Parameter, StepError};
-pub use force::{AnchorSpring, DampingProfile, Derivative, Drag, Element, Force, Gravity, Spring, State};
+pub use force::{AnchorSpring, DampingProfile, Derivative, Drag, Element, Force, Gravity, GridSprings, Spring, State};
 pub use integrate::{
     BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, Rk4, SolverSettings,
     SymplecticEuler, VelocityVerlet, Workspace,

@@ -38,12 +38,14 @@
 mod anchor;
 mod drag;
 mod gravity;
+mod grid;
 mod spring;
 
 pub use anchor::AnchorSpring;
 pub(crate) use anchor::half;
 pub use drag::Drag;
 pub use gravity::Gravity;
+pub use grid::GridSprings;
 pub use spring::Spring;
 
 use crate::{ConfigError, Scalar, StepError};

@@ -1,6 +1,6 @@
 //! Forward (explicit) Euler, the left-rectangle rule.
 
-use super::{Integrator, Workspace, buffers, evaluate};
+use super::{Integrator, Workspace, buffers, evaluate, overflow};
 use crate::vector::{add_scaled, is_finite};
 use crate::{Force, Scalar, StepError};
 
@@ -45,6 +45,11 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ForwardEuler {
 
 /// One Euler step with one scratch buffer: `v' = v + dt f(x, v) / m`, then
 /// `x' = x + dt v` (Forward Euler) or `x' = x + dt v'` (`SYMPLECTIC`).
+///
+/// Three passes after the force, each free of branches for floats (so that the compiler
+/// vectorises them): new velocities into the force buffer; new positions computed and every new
+/// value checked, with nothing written; then the commit, which recomputes `x + dt v` (the same
+/// operation on the same values, so the value checked).
 pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SYMPLECTIC: bool>(
     ws: Workspace<'_, S, D>,
     forces: &F,
@@ -55,29 +60,40 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
     let [f] = buffers::<S, D, 1>(scratch, n)?;
     evaluate(forces, position, velocity, mass, f)?;
 
-    // Pass 1: new velocities into `f`; check every new value before touching the state.
-    let mut finite = true;
-    for (i, (((fi, x), v), &w)) in f.iter_mut().zip(position.iter()).zip(velocity.iter()).zip(inv_mass).enumerate() {
-        let e = StepError::Overflow { particle: Some(i) };
-        let h = dt.checked_mul(w).ok_or(e)?;
-        let nv = add_scaled(*v, h, *fi).ok_or(e)?;
-        let nx = add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v }).ok_or(e)?;
-        finite &= is_finite(&nv) & is_finite(&nx);
-        *fi = nv;
+    // Pass 1: new velocities into `f` (scratch only).
+    for (i, ((fi, v), &w)) in f.iter_mut().zip(velocity.iter()).zip(inv_mass).enumerate() {
+        let h = dt.checked_mul(w).ok_or(overflow(i))?;
+        *fi = add_scaled(*v, h, *fi).ok_or(overflow(i))?;
+    }
+
+    // Pass 2: check the new positions and velocities; nothing is written.
+    let (x, v, nv) = (position.as_flattened(), velocity.as_flattened(), f.as_flattened());
+    let moved_by = if SYMPLECTIC { nv } else { v };
+    let mut finite = all_finite(nv);
+    for (k, (&x, &s)) in x.iter().zip(moved_by).enumerate() {
+        let nx = dt.checked_mul(s).and_then(|d| x.checked_add(d)).ok_or(overflow(k / D))?;
+        finite &= nx.is_finite();
     }
     if !finite {
         let particle = first_bad::<S, D, SYMPLECTIC>(f, position, velocity, dt).unwrap_or(0);
         return Err(StepError::NonFinite { particle });
     }
 
-    // Pass 2: commit. Recomputing x + dt v gives the value checked above.
-    for ((x, v), nv) in position.iter_mut().zip(velocity.iter_mut()).zip(f.iter()) {
-        if let Some(nx) = add_scaled(*x, dt, if SYMPLECTIC { *nv } else { *v }) {
-            *x = nx;
-        }
-        *v = *nv;
+    // Pass 3: commit. Every operation succeeded in pass 2, so the fallbacks are never taken.
+    let state = position.as_flattened_mut().iter_mut().zip(velocity.as_flattened_mut());
+    for ((x, v), &nv) in state.zip(f.as_flattened()) {
+        let s = if SYMPLECTIC { nv } else { *v };
+        *x = dt.checked_mul(s).and_then(|d| x.checked_add(d)).unwrap_or(*x);
+        *v = nv;
     }
     Ok(())
+}
+
+/// `true` when every value is finite; a branch-free reduction, vectorised for floats (and
+/// constant `true` for fixed point).
+#[inline(always)]
+pub(crate) fn all_finite<S: Scalar>(values: &[S]) -> bool {
+    values.iter().fold(true, |ok, v| ok & v.is_finite())
 }
 
 /// The first particle with a non-finite new velocity or position.

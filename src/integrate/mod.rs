@@ -133,10 +133,13 @@ pub(crate) fn commit<S: Scalar, const D: usize>(
     nv: &[[S; D]],
 ) -> Result<(), StepError> {
     use crate::vector::is_finite;
-    if let Some(particle) = nx.iter().zip(nv).position(|(x, v)| !is_finite(x) || !is_finite(v)) {
+    let (flat_x, flat_v) = (nx.as_flattened(), nv.as_flattened());
+    if !(forward_euler::all_finite(flat_x) & forward_euler::all_finite(flat_v)) {
+        let particle = nx.iter().zip(nv).position(|(x, v)| !is_finite(x) || !is_finite(v)).unwrap_or(0);
         return Err(StepError::NonFinite { particle });
     }
-    for ((x, v), (nx, nv)) in position.iter_mut().zip(velocity.iter_mut()).zip(nx.iter().zip(nv)) {
+    let state = position.as_flattened_mut().iter_mut().zip(velocity.as_flattened_mut());
+    for ((x, v), (nx, nv)) in state.zip(flat_x.iter().zip(flat_v)) {
         *x = *nx;
         *v = *nv;
     }

@@ -1,0 +1,307 @@
+//! Springs of a structured lattice, computed from the grid's shape instead of a spring list.
+
+use super::{DampingProfile, Derivative, Force, State, half, non_negative, overflow};
+use crate::{ConfigError, Parameter, Scalar, StepError};
+
+/// Zero-rest-length damped springs between the 4-neighbours of a `rows` x `cols` grid of
+/// particles, the seed's lattice mesh, without a stored spring list.
+///
+/// Node `(i, j)` is particle `offset + i * cols + j` (row-major). Every pair of horizontal or
+/// vertical neighbours is joined by a spring of stiffness `k` and isotropic relative-velocity
+/// damping `b`, so the force on node `c` is
+///
+/// ```text
+/// f_c = -k sum_nb (x_c - x_nb) - b sum_nb (v_c - v_nb)
+/// ```
+///
+/// over its 2 to 4 neighbours: the same physics as the list of [`Spring`](crate::Spring)s
+/// `Spring::new(a, b, k)?.with_damping(b)?` over the same pairs, at a fraction of the cost and
+/// with no memory per spring. Potential energy `k |x_a - x_b|^2 / 2` per spring.
+///
+/// # Numeric behaviour
+///
+/// The sums run in a fixed order (left, right, up, down neighbour), so results are
+/// reproducible, but not bit-identical to a spring list in floating point (which adds the same
+/// terms in another order; the two agree to rounding). A missing neighbour (on the grid's
+/// edge) contributes `x_c - x_c`, exactly zero for finite states. In fixed point every
+/// difference and sum is checked and an overflow is reported for the node where it happens.
+/// The loops are written so the compiler vectorises them for floats (no bounds checks in them).
+///
+/// # Examples
+///
+/// ```
+/// use mote::{ForwardEuler, GridSprings, Particle, System};
+/// // A 1 x 3 chain: the middle node is pulled by both neighbours.
+/// let grid = GridSprings::new(1, 3, 2.0_f64)?.with_damping(0.5)?;
+/// let particles = [
+///     Particle::pinned([0.0], [0.0])?,
+///     Particle::free([1.5], [0.0], 1.0)?,
+///     Particle::pinned([2.0], [0.0])?,
+/// ];
+/// let mut sys = System::new(particles, grid)?;
+/// sys.step(&mut ForwardEuler, 0.1)?;
+/// // f = -2 ((1.5 - 0) + (1.5 - 2)) = -2
+/// assert_eq!(sys.velocity(1), Some([-0.2]));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct GridSprings<S> {
+    rows: usize,
+    cols: usize,
+    offset: usize,
+    stiffness: S,
+    damping: S,
+}
+
+impl<S: Scalar> GridSprings<S> {
+    /// Springs of stiffness `k` (no damping) over a `rows` x `cols` grid of particles
+    /// `0..rows * cols`.
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::InvalidParameter`] if `k` is negative or not finite. The grid's size is
+    /// checked against the system when it is built.
+    pub fn new(rows: usize, cols: usize, k: S) -> Result<Self, ConfigError> {
+        let stiffness = non_negative(k, Parameter::Stiffness, None)?;
+        Ok(Self { rows, cols, offset: 0, stiffness, damping: S::ZERO })
+    }
+
+    /// Sets the relative-velocity damping `b` of every spring.
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::InvalidParameter`] if `b` is negative or not finite.
+    pub fn with_damping(mut self, damping: S) -> Result<Self, ConfigError> {
+        self.damping = non_negative(damping, Parameter::Damping, None)?;
+        Ok(self)
+    }
+
+    /// Places the grid at particles `offset..offset + rows * cols` (default 0), e.g. after
+    /// other particles of the same system.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// let grid = mote::GridSprings::new(2, 2, 1.0_f32)?.with_offset(5);
+    /// assert_eq!(grid.node(1, 0), Some(7));
+    /// # Ok::<(), mote::ConfigError>(())
+    /// ```
+    #[must_use]
+    pub const fn with_offset(mut self, offset: usize) -> Self {
+        self.offset = offset;
+        self
+    }
+
+    /// The particle index of node `(row, col)`; `None` outside the grid.
+    #[must_use]
+    pub const fn node(&self, row: usize, col: usize) -> Option<usize> {
+        if row < self.rows && col < self.cols { Some(self.offset + row * self.cols + col) } else { None }
+    }
+    /// `(rows, cols)`.
+    #[must_use]
+    pub const fn shape(&self) -> (usize, usize) {
+        (self.rows, self.cols)
+    }
+    /// Number of springs, `rows (cols - 1) + cols (rows - 1)`.
+    #[must_use]
+    pub const fn springs(&self) -> usize {
+        self.rows * self.cols.saturating_sub(1) + self.cols * self.rows.saturating_sub(1)
+    }
+    /// Stiffness `k`.
+    #[must_use]
+    pub const fn stiffness(&self) -> S {
+        self.stiffness
+    }
+    /// Damping `b`.
+    #[must_use]
+    pub const fn damping(&self) -> S {
+        self.damping
+    }
+
+    /// The grid's particle range, or the error for a state that lacks it.
+    fn range(&self) -> Result<core::ops::Range<usize>, StepError> {
+        let last = self.rows.checked_mul(self.cols).and_then(|n| n.checked_add(self.offset));
+        last.map(|end| self.offset..end).ok_or(StepError::ParticleOutOfRange { particle: usize::MAX })
+    }
+
+    /// `out_c -= kx sum_nb (x_c - x_nb) + bv sum_nb (v_c - v_nb)` for every node `c`: the
+    /// force with `(k, b, x, v)`, its Jacobian product with `(cx k, cv b, w, w)`.
+    fn apply<const D: usize>(&self, kx: S, bv: S, x: &[[S; D]], v: &[[S; D]], out: &mut [[S; D]]) -> Result<(), StepError> {
+        let range = self.range()?;
+        let missing = StepError::ParticleOutOfRange { particle: range.end.saturating_sub(1) };
+        let x = x.get(range.clone()).ok_or(missing)?.as_flattened();
+        let v = v.get(range.clone()).ok_or(missing)?.as_flattened();
+        let out = out.get_mut(range).ok_or(missing)?.as_flattened_mut();
+        let width = self.cols * D;
+        if width == 0 {
+            return Ok(());
+        }
+        let rows = x.chunks_exact(width).zip(v.chunks_exact(width));
+        for (i, (out_row, (xr, vr))) in out.chunks_exact_mut(width).zip(rows).enumerate() {
+            // A missing neighbour row is the row itself: its differences are zero.
+            let up = i.checked_sub(1).map(|u| u * width..i * width);
+            let down = Some((i + 1) * width..(i + 2) * width);
+            let neighbour = |s, r: Option<core::ops::Range<usize>>, own| r.and_then(|r| slice(s, r)).unwrap_or(own);
+            let (xu, vu) = (neighbour(x, up.clone(), xr), neighbour(v, up, vr));
+            let (xd, vd) = (neighbour(x, down.clone(), xr), neighbour(v, down, vr));
+            let row = Row { kx, bv, x: xr, v: vr, xu, vu, xd, vd, first: self.offset + i * self.cols };
+            if self.cols == 1 {
+                row.nodes::<D>(out_row, 0, D, (xr, vr), (xr, vr))?;
+                continue;
+            }
+            // Column 0 (no left neighbour), the interior columns, the last column (no right).
+            let last = width - D;
+            let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
+            row.nodes::<D>(out_row, 0, D, (xr, vr), from(D))?;
+            row.nodes::<D>(out_row, D, last - D, (xr, vr), from(2 * D))?;
+            row.nodes::<D>(out_row, last, D, from(last - D), from(last))?;
+        }
+        Ok(())
+    }
+}
+
+/// `s[r]`, empty when out of range (never, by construction).
+fn part<S>(s: &[S], r: core::ops::Range<usize>) -> &[S] {
+    s.get(r).unwrap_or(&[])
+}
+
+/// `s[r]`, if in range.
+fn slice<S>(s: &[S], r: core::ops::Range<usize>) -> Option<&[S]> {
+    s.get(r)
+}
+
+/// One grid row (flat components) with its neighbour rows and coefficients.
+struct Row<'a, S> {
+    kx: S,
+    bv: S,
+    x: &'a [S],
+    v: &'a [S],
+    xu: &'a [S],
+    vu: &'a [S],
+    xd: &'a [S],
+    vd: &'a [S],
+    /// The row's first particle (for errors).
+    first: usize,
+}
+
+impl<S: Scalar> Row<'_, S> {
+    /// The stencil on `len` flat components of the row from `start`; the left and right
+    /// neighbour slices start at the components of the neighbours of component `start`.
+    #[inline(always)]
+    fn nodes<const D: usize>(
+        &self,
+        out: &mut [S],
+        start: usize,
+        len: usize,
+        (xl, vl): (&[S], &[S]),
+        (xn, vn): (&[S], &[S]),
+    ) -> Result<(), StepError> {
+        let end = start + len;
+        let own = |s| part(s, start..end);
+        let head = |s| part(s, 0..len);
+        let out = out.get_mut(start..end).unwrap_or(&mut []);
+        let positions = own(self.x).iter().zip(head(xl)).zip(head(xn)).zip(own(self.xu)).zip(own(self.xd));
+        let velocities = own(self.v).iter().zip(head(vl)).zip(head(vn)).zip(own(self.vu)).zip(own(self.vd));
+        for (k, (o, (p, q))) in out.iter_mut().zip(positions.zip(velocities)).enumerate() {
+            let f = differences(p)
+                .and_then(|dx| self.kx.checked_mul(dx))
+                .zip(differences(q).and_then(|dv| self.bv.checked_mul(dv)))
+                .and_then(|(a, b)| a.checked_add(b))
+                .and_then(|t| o.checked_sub(t));
+            *o = f.ok_or(overflow(self.first + (start + k) / D))?;
+        }
+        Ok(())
+    }
+}
+
+/// `(c - l) + (c - r) + (c - u) + (c - d)`.
+#[inline(always)]
+fn differences<S: Scalar>(((((&c, &l), &r), &u), &d): ((((&S, &S), &S), &S), &S)) -> Option<S> {
+    let a = c.checked_sub(l)?.checked_add(c.checked_sub(r)?)?;
+    let b = c.checked_sub(u)?.checked_add(c.checked_sub(d)?)?;
+    a.checked_add(b)
+}
+
+impl<S: Scalar, const D: usize> Force<S, D> for GridSprings<S> {
+    fn validate(&self, particles: usize) -> Result<(), ConfigError> {
+        match self.range() {
+            Ok(range) if range.end <= particles => Ok(()),
+            Ok(range) => Err(ConfigError::ParticleOutOfRange { particle: range.end - 1, len: particles }),
+            Err(_) => Err(ConfigError::ParticleOutOfRange { particle: usize::MAX, len: particles }),
+        }
+    }
+
+    fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+        self.apply(self.stiffness, self.damping, state.position, state.velocity, force)
+    }
+
+    fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
+        let range = self.range()?;
+        let x = state.position.get(range).ok_or(StepError::ParticleOutOfRange { particle: usize::MAX })?;
+        let mut total = S::ZERO;
+        for (p, a) in x.iter().enumerate() {
+            let (row, col) = (p / self.cols.max(1), p % self.cols.max(1));
+            let right = if col + 1 < self.cols { x.get(p + 1) } else { None };
+            let below = if row + 1 < self.rows { x.get(p + self.cols) } else { None };
+            for b in [right, below].into_iter().flatten() {
+                let e = overflow(self.offset + p);
+                let d = crate::vector::sub(*a, *b).ok_or(e)?;
+                let dd = crate::vector::dot(d, d).ok_or(e)?;
+                let energy = half(self.stiffness.checked_mul(dd).ok_or(e)?).ok_or(e)?;
+                total = total.checked_add(energy).ok_or(e)?;
+            }
+        }
+        Ok(total)
+    }
+
+    fn jacobian_product(
+        &self,
+        _state: &State<'_, S, D>,
+        cx: S,
+        cv: S,
+        w: &[[S; D]],
+        out: &mut [[S; D]],
+    ) -> Result<(), StepError> {
+        let e = StepError::Overflow { particle: None };
+        let kx = cx.checked_mul(self.stiffness).ok_or(e)?;
+        let bv = cv.checked_mul(self.damping).ok_or(e)?;
+        self.apply(kx, bv, w, w, out)
+    }
+
+    fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
+        let value = match derivative {
+            Derivative::Position => self.stiffness,
+            Derivative::Velocity => self.damping,
+        };
+        let twice = value.checked_add(value).ok_or(StepError::Overflow { particle: None })?;
+        let free = |i: usize| state.mass.get(i).is_some_and(|&m| m != S::ZERO);
+        for row in 0..self.rows {
+            for col in 0..self.cols {
+                let Some(c) = self.node(row, col) else { continue };
+                if !free(c) {
+                    continue;
+                }
+                let neighbours = [
+                    col.checked_sub(1).and_then(|l| self.node(row, l)),
+                    self.node(row, col + 1),
+                    row.checked_sub(1).and_then(|u| self.node(u, col)),
+                    self.node(row + 1, col),
+                ];
+                let slot = rows.get_mut(c).ok_or(StepError::ParticleOutOfRange { particle: c })?;
+                for nb in neighbours.into_iter().flatten() {
+                    let add = if free(nb) { twice } else { value };
+                    *slot = slot.checked_add(add).ok_or(overflow(c))?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn damping_profile(&self) -> Option<DampingProfile> {
+        if self.springs() == 0 {
+            return None;
+        }
+        DampingProfile::element(self.stiffness.to_f64(), self.damping.to_f64())
+    }
+}
