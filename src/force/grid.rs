@@ -150,6 +150,14 @@ impl<S: Scalar> GridSprings<S> {
                 row.nodes::<D>(out_row, 0, D, (xr, vr), (xr, vr))?;
                 continue;
             }
+            // Inner rows: one loop over the whole row, whose left and right neighbour slices
+            // run across the row ends; there, the node itself replaces the missing neighbour.
+            let start = i * width;
+            let shifted = |s| start.checked_sub(D).and_then(|l| slice(s, l..l + width)).zip(slice(s, start + D..start + D + width));
+            if let (Some((xl, xn)), Some((vl, vn))) = (shifted(x), shifted(v)) {
+                row.whole::<D>(out_row, (xl, vl), (xn, vn))?;
+                continue;
+            }
             // Column 0 (no left neighbour), the interior columns, the last column (no right).
             let last = width - D;
             let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
@@ -210,6 +218,32 @@ impl<S: Scalar> Row<'_, S> {
                 .and_then(|(a, b)| a.checked_add(b))
                 .and_then(|t| o.checked_sub(t));
             *o = f.ok_or(overflow(self.first + (start + k) / D))?;
+        }
+        Ok(())
+    }
+}
+
+impl<S: Scalar> Row<'_, S> {
+    /// The stencil on a whole row, given left and right neighbour slices that run one node
+    /// across the row's ends; at the ends the node itself replaces them (a select, which keeps
+    /// the loop vectorised).
+    #[inline(always)]
+    fn whole<const D: usize>(&self, out: &mut [S], (xl, vl): (&[S], &[S]), (xn, vn): (&[S], &[S])) -> Result<(), StepError> {
+        let last = out.len().saturating_sub(D);
+        let positions = self.x.iter().zip(xl).zip(xn).zip(self.xu).zip(self.xd);
+        let velocities = self.v.iter().zip(vl).zip(vn).zip(self.vu).zip(self.vd);
+        for (k, (o, (p, q))) in out.iter_mut().zip(positions.zip(velocities)).enumerate() {
+            let ends = |((((&c, &l), &r), &u), &d): ((((&S, &S), &S), &S), &S)| {
+                let l = if k < D { c } else { l };
+                let r = if k >= last { c } else { r };
+                differences(((((&c, &l), &r), &u), &d))
+            };
+            let f = ends(p)
+                .and_then(|dx| self.kx.checked_mul(dx))
+                .zip(ends(q).and_then(|dv| self.bv.checked_mul(dv)))
+                .and_then(|(a, b)| a.checked_add(b))
+                .and_then(|t| o.checked_sub(t));
+            *o = f.ok_or(overflow(self.first + k / D))?;
         }
         Ok(())
     }

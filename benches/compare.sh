@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# mote against the C++ kernels of ../shared/bench (same physics, same machine), side by side.
+#
+#   benches/compare.sh [ROUNDS] [SIZES...]      e.g. benches/compare.sh 7 40 200 1000
+#
+# Builds lattice_{ref,soa,odeint}.cpp with g++ -O3 -march=native and mote's
+# examples/lattice_timing.rs with -C target-cpu=native; runs every program once per round, in
+# turn (so that machine noise hits all alike), for each size C (a (C+1) x (C+1) lattice);
+# checks that every program ends in the same state as lattice_soa.cpp to within f32 rounding
+# (checksum relative difference <= TOL, default 1e-5); prints the median ns per
+# particle-sub-step and its ratio to SoA. Steps per run: STEPS (default: 4000 at C <= 40,
+# scaled down as 1/particles above, at least 20). Exit 1 on a checksum mismatch.
+set -euo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+bench="${MOTE_CPP_BENCH:-$here/../shared/bench}"
+rounds="${1:-5}"
+shift || true
+sizes=("$@")
+[ ${#sizes[@]} -gt 0 ] || sizes=(40 200 1000)
+tol="${TOL:-1e-5}"
+out="$here/target/compare"
+mkdir -p "$out"
+
+for p in ref soa odeint; do
+    src="$bench/lattice_$p.cpp"
+    if [ "$p" = odeint ] && ! echo '#include <boost/numeric/odeint.hpp>' | g++ -x c++ -fsyntax-only - 2>/dev/null; then
+        echo "skipping odeint: Boost.Odeint headers missing (apt-get install libboost-dev)" >&2
+        continue
+    fi
+    g++ -O3 -march=native -o "$out/cpp-$p" "$src"
+done
+(cd "$here" && RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR="$here/target/native" \
+    cargo build --quiet --release --features std --example lattice_timing)
+mote="$here/target/native/release/examples/lattice_timing"
+
+programs=()
+for p in ref soa odeint; do [ -x "$out/cpp-$p" ] && programs+=("cpp-$p"); done
+programs+=(mote-grid mote-list rust-naive)
+
+run() { # program C steps -> "checksum ns_per_particle"
+    case "$1" in
+        cpp-*) "$out/$1" "$2" "$3" ;;
+        mote-grid) "$mote" grid "$2" "$3" ;;
+        mote-list) "$mote" list "$2" "$3" ;;
+        rust-naive) "$mote" naive "$2" "$3" ;;
+    esac | awk '{print $2, $6}'
+}
+
+status=0
+printf '%-6s %-11s %12s %8s %10s  %s\n' C program ns/p-step "/SoA" checksum "runs (ns/p-step)"
+for c in "${sizes[@]}"; do
+    n=$(( (c + 1) * (c + 1) ))
+    steps="${STEPS:-$(( 4000 * 1681 / n ))}"
+    [ "$steps" -gt 4000 ] && steps=4000
+    [ "$steps" -lt 20 ] && steps=20
+    declare -A times=() sums=()
+    for _ in $(seq "$rounds"); do
+        for p in "${programs[@]}"; do
+            read -r sum ns < <(run "$p" "$c" "$steps")
+            times[$p]+="$ns "
+            sums[$p]="$sum"
+        done
+    done
+    median() { tr ' ' '\n' | grep . | sort -g | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
+    soa=$(echo "${times[cpp-soa]}" | median)
+    for p in "${programs[@]}"; do
+        m=$(echo "${times[$p]}" | median)
+        ok=$(awk -v a="${sums[$p]}" -v b="${sums[cpp-soa]}" -v t="$tol" 'BEGIN {d = a - b; if (d < 0) d = -d; s = b < 0 ? -b : b; print (d <= t * s) ? "same" : "DIFFERENT"}')
+        [ "$ok" = same ] || status=1
+        printf '%-6s %-11s %12.3f %8.2f %10s  %s\n' "$c" "$p" "$m" "$(awk -v a="$m" -v b="$soa" 'BEGIN {print a / b}')" "$ok" "${times[$p]}"
+    done
+    unset times sums
+done
+[ "$status" = 0 ] || echo "checksums differ by more than $TOL relative: the programs do not agree" >&2
+exit "$status"

@@ -1,0 +1,68 @@
+//! The seed's lattice sub-step timed the way `../shared/bench/lattice_*.cpp` time it, with the
+//! same arguments and output, for `benches/compare.sh`:
+//!
+//! ```text
+//! cargo run --release --features std --example lattice_timing -- grid|list|naive [C] [STEPS]
+//! ```
+//!
+//! `grid` is a `System`-like `DynSystem` with `GridSprings`, `list` the same with a `Vec` of
+//! `Spring`s, `naive` the plain Rust baseline of `benches/common.rs`. Prints
+//! `checksum X ns_per_substep Y ns_per_particle_substep Z`.
+
+#[path = "../benches/common.rs"]
+mod common;
+
+use common::{Naive, checksum, lattice_particles, lattice_springs};
+use mote::{DynSystem, Force, ForwardEuler, GridSprings};
+use std::process::ExitCode;
+use std::time::Instant;
+
+fn run<F: Force<f32, 3>>(c: usize, steps: usize, forces: F) -> Result<(f64, f64), mote::StepError> {
+    let mut sys = DynSystem::new(&lattice_particles::<f32>(c), forces).map_err(|_| mote::StepError::InvalidTimeStep)?;
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        sys.step(&mut ForwardEuler, 0.01)?;
+    }
+    let ns = t0.elapsed().as_nanos() as f64 / steps as f64;
+    Ok((checksum(sys.positions().iter().map(|p| p.map(f64::from))), ns))
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let kind = args.first().map_or("grid", String::as_str);
+    let c: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(40);
+    let steps: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(4000);
+    if c < 2 || steps == 0 {
+        eprintln!("usage: lattice_timing grid|list|naive [C >= 2] [STEPS >= 1]");
+        return ExitCode::from(2);
+    }
+    let n = (c + 1) * (c + 1);
+    let grid = || GridSprings::new(c + 1, c + 1, 1.0_f32).and_then(|g| g.with_damping(0.2));
+    let result = match kind {
+        "grid" => grid().map_err(|_| mote::StepError::InvalidTimeStep).and_then(|g| run(c, steps, g)),
+        "list" => run(c, steps, lattice_springs::<f32>(c)),
+        "naive" => {
+            let mut naive = Naive::new(c);
+            let t0 = Instant::now();
+            for _ in 0..steps {
+                naive.step();
+            }
+            let ns = t0.elapsed().as_nanos() as f64 / steps as f64;
+            Ok((checksum(naive.x.iter().map(|p| p.map(f64::from))), ns))
+        }
+        other => {
+            eprintln!("unknown kind {other:?}: grid, list or naive");
+            return ExitCode::from(2);
+        }
+    };
+    match result {
+        Ok((sum, ns)) => {
+            println!("checksum {sum:.6} ns_per_substep {ns:.1} ns_per_particle_substep {:.3}", ns / n as f64);
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("step failed: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
