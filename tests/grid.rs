@@ -1,0 +1,205 @@
+//! `GridSprings` against the equivalent list of `Spring`s, and fixed point against an
+//! independent integer reference, bit for bit.
+
+mod common;
+
+use common::{s, to_f64};
+use fixed::types::{I8F24, I16F16};
+use mote::{
+    ConfigError, Derivative, DynSystem, Force, ForwardEuler, GridSprings, Particle, Scalar, Spring, State, StepError,
+    SymplecticEuler,
+};
+
+/// Grid shapes that cover every edge case: single nodes, chains both ways, rows of 2 and 3
+/// (no or one interior column), and general rectangles.
+const SHAPES: [(usize, usize); 10] = [(1, 1), (1, 2), (2, 1), (1, 5), (5, 1), (2, 2), (2, 3), (3, 2), (3, 4), (7, 5)];
+
+/// A fixed-seed generator of values in `[-1, 1)`.
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+/// `offset + rows * cols + 1` particles (some before, one after the grid), every other
+/// particle pinned, random positions and velocities; the grid and the same springs as a list.
+fn case<S: Scalar, const D: usize>(
+    rows: usize,
+    cols: usize,
+    offset: usize,
+    seed: u64,
+) -> (Vec<[S; D]>, Vec<[S; D]>, Vec<S>, GridSprings<S>, Vec<Spring<S>>) {
+    let n = offset + rows * cols + 1;
+    let mut rng = Lcg(seed);
+    let mut vec = |scale: f64| -> Vec<[S; D]> { (0..n).map(|_| [(); D].map(|()| s(rng.next() * scale))).collect() };
+    let (x, v) = (vec(0.5), vec(0.5));
+    let m: Vec<S> = (0..n).map(|i| if i % 3 == 1 { S::ZERO } else { S::ONE }).collect();
+    let (k, b) = (s(1.5), s(0.25));
+    let grid = GridSprings::new(rows, cols, k).unwrap().with_damping(b).unwrap().with_offset(offset);
+    let mut list = Vec::new();
+    for i in 0..rows {
+        for j in 0..cols {
+            let c = grid.node(i, j).unwrap();
+            for nb in [grid.node(i, j + 1), grid.node(i + 1, j)].into_iter().flatten() {
+                list.push(Spring::new(c, nb, k).unwrap().with_damping(b).unwrap());
+            }
+        }
+    }
+    assert_eq!(list.len(), grid.springs());
+    (x, v, m, grid, list)
+}
+
+fn max_diff<const D: usize>(a: &[[f64; D]], b: &[[f64; D]]) -> f64 {
+    a.iter().flatten().zip(b.iter().flatten()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+}
+
+fn forces_agree<S: Scalar>(tol: f64) {
+    for (rows, cols) in SHAPES {
+        for offset in [0, 2] {
+            let (x, v, m, grid, list) = case::<S, 3>(rows, cols, offset, 7 + rows as u64 * 31 + cols as u64);
+            let state = State { position: &x, velocity: &v, mass: &m };
+            let start: Vec<[S; 3]> = x.iter().map(|p| p.map(|c| c.checked_mul(s(0.5)).unwrap())).collect();
+            let (mut fg, mut fl) = (start.clone(), start.clone());
+            grid.accumulate(&state, &mut fg).unwrap();
+            list.accumulate(&state, &mut fl).unwrap();
+            let (fg, fl): (Vec<_>, Vec<_>) = (fg.into_iter().map(to_f64).collect(), fl.into_iter().map(to_f64).collect());
+            assert!(max_diff(&fg, &fl) <= tol, "{rows}x{cols}+{offset}: force differs by {}", max_diff(&fg, &fl));
+            // Particles outside the grid are untouched.
+            if offset > 0 {
+                assert_eq!(fg[0], to_f64(start[0]));
+            }
+            assert_eq!(fg.last(), Some(&to_f64(*start.last().unwrap())));
+
+            let w: Vec<[S; 3]> = v.iter().rev().copied().collect();
+            let (mut jg, mut jl) = (vec![[S::ZERO; 3]; x.len()], vec![[S::ZERO; 3]; x.len()]);
+            grid.jacobian_product(&state, s(0.5), s(0.25), &w, &mut jg).unwrap();
+            list.jacobian_product(&state, s(0.5), s(0.25), &w, &mut jl).unwrap();
+            let (jg, jl): (Vec<_>, Vec<_>) = (jg.into_iter().map(to_f64).collect(), jl.into_iter().map(to_f64).collect());
+            assert!(max_diff(&jg, &jl) <= tol, "{rows}x{cols}: Jacobian product differs");
+
+            let (eg, el) = (grid.potential_energy(&state).unwrap(), list.potential_energy(&state).unwrap());
+            assert!((eg.to_f64() - el.to_f64()).abs() <= tol * (1.0 + el.to_f64().abs()), "{rows}x{cols}: energy");
+
+            for derivative in [Derivative::Position, Derivative::Velocity] {
+                let (mut rg, mut rl) = (vec![S::ZERO; x.len()], vec![S::ZERO; x.len()]);
+                grid.row_bounds(&state, derivative, &mut rg).unwrap();
+                list.row_bounds(&state, derivative, &mut rl).unwrap();
+                // Sums of k, 2k, b, 2b with dyadic k and b: exact in every scalar.
+                assert_eq!(rg, rl, "{rows}x{cols}: row bounds");
+            }
+            assert_eq!(Force::<S, 3>::damping_profile(&grid), Force::<S, 3>::damping_profile(&list[..]));
+        }
+    }
+}
+per_scalar!(forces_agree {
+    f64: f64 => 1e-14,
+    f32: f32 => 2e-6,
+    q16_16: I16F16 => 8.0 / 65536.0,
+    q8_24: I8F24 => 8.0 / 16_777_216.0,
+});
+
+/// Q16.16 bits of the grid force, computed with plain integers: the documented formula
+/// `f_c -= k sum(x_c - x_nb) + b sum(v_c - v_nb)` with products rounded half to even.
+fn reference_q16(rows: usize, cols: usize, k: i64, b: i64, x: &[[i32; 2]], v: &[[i32; 2]], f: &mut [[i32; 2]]) {
+    let mul = |a: i64, c: i64| -> i64 {
+        let p = a * c;
+        let (q, r) = (p >> 16, p & 0xffff);
+        if r > 0x8000 || (r == 0x8000 && q & 1 == 1) { q + 1 } else { q }
+    };
+    for i in 0..rows {
+        for j in 0..cols {
+            let c = i * cols + j;
+            let nb = |di: isize, dj: isize| {
+                let (ni, nj) = (i as isize + di, j as isize + dj);
+                if ni < 0 || nj < 0 || ni >= rows as isize || nj >= cols as isize { c } else { ni as usize * cols + nj as usize }
+            };
+            for d in 0..2 {
+                let (mut dx, mut dv) = (0i64, 0i64);
+                for q in [nb(0, -1), nb(0, 1), nb(-1, 0), nb(1, 0)] {
+                    dx += i64::from(x[c][d]) - i64::from(x[q][d]);
+                    dv += i64::from(v[c][d]) - i64::from(v[q][d]);
+                }
+                f[c][d] = (i64::from(f[c][d]) - (mul(k, dx) + mul(b, dv))) as i32;
+            }
+        }
+    }
+}
+
+#[test]
+fn fixed_point_force_is_bit_exact() {
+    for (rows, cols) in SHAPES {
+        let (x, v, m, grid, _) = case::<I16F16, 2>(rows, cols, 0, 99 + rows as u64);
+        let n = rows * cols;
+        let bits = |a: &[[I16F16; 2]]| -> Vec<[i32; 2]> { a[..n].iter().map(|p| p.map(I16F16::to_bits)).collect() };
+        let mut f = vec![[I16F16::from_bits(12345), I16F16::from_bits(-777)]; x.len()];
+        let mut expected = bits(&f);
+        reference_q16(rows, cols, grid.stiffness().to_bits().into(), grid.damping().to_bits().into(), &bits(&x), &bits(&v), &mut expected);
+        grid.accumulate(&State { position: &x, velocity: &v, mass: &m }, &mut f).unwrap();
+        assert_eq!(bits(&f), expected, "{rows}x{cols}");
+    }
+}
+
+#[test]
+fn fixed_point_overflow_is_reported_and_the_state_kept() {
+    let p = |x: f64| Particle::free([I16F16::from_num(x)], [I16F16::ZERO], I16F16::ONE).unwrap();
+    let particles = [p(-30000.0), p(30000.0), p(-30000.0)];
+    let grid = GridSprings::new(1, 3, I16F16::ONE).unwrap();
+    let mut sys = DynSystem::new(&particles, grid).unwrap();
+    let before = sys.positions().to_vec();
+    assert_eq!(sys.step(&mut ForwardEuler, I16F16::from_num(0.01)), Err(StepError::Overflow { particle: Some(0) }));
+    assert_eq!(sys.positions(), &before[..]);
+}
+
+#[test]
+fn grid_lattice_steps_like_the_spring_list() {
+    // The seed lattice, 21 x 21, 300 Forward Euler and 300 symplectic Euler steps.
+    let (particles, springs) = common::seed_lattice::<f64>(21, 0.05, 1.0, 0.2, 0.3);
+    let grid = GridSprings::new(21, 21, 1.0).unwrap().with_damping(0.2).unwrap();
+    let mut with_list = DynSystem::new(&particles, springs).unwrap();
+    let mut with_grid = DynSystem::new(&particles, grid).unwrap();
+    for _ in 0..300 {
+        with_list.step(&mut ForwardEuler, 0.01).unwrap();
+        with_grid.step(&mut ForwardEuler, 0.01).unwrap();
+    }
+    for _ in 0..300 {
+        with_list.step(&mut SymplecticEuler, 0.01).unwrap();
+        with_grid.step(&mut SymplecticEuler, 0.01).unwrap();
+    }
+    assert!(max_diff(with_list.positions(), with_grid.positions()) < 1e-13);
+    assert!(max_diff(with_list.velocities(), with_grid.velocities()) < 1e-13);
+    let (el, eg) = (with_list.potential_energy().unwrap(), with_grid.potential_energy().unwrap());
+    assert!((el - eg).abs() < 1e-13 * el);
+    assert_eq!(with_list.stable_dt::<ForwardEuler>().unwrap(), with_grid.stable_dt::<ForwardEuler>().unwrap());
+}
+
+#[test]
+fn validation() {
+    let grid = GridSprings::new(3, 4, 1.0_f64).unwrap();
+    let p = Particle::free([0.0], [0.0], 1.0).unwrap();
+    assert!(DynSystem::new(&[p; 12], grid).is_ok());
+    assert_eq!(
+        DynSystem::new(&[p; 11], grid).err(),
+        Some(ConfigError::ParticleOutOfRange { particle: 11, len: 11 })
+    );
+    assert_eq!(
+        DynSystem::new(&[p; 13], grid.with_offset(2)).err(),
+        Some(ConfigError::ParticleOutOfRange { particle: 13, len: 13 })
+    );
+    let huge = GridSprings::new(usize::MAX, 2, 1.0_f64).unwrap();
+    assert_eq!(DynSystem::new(&[p; 4], huge).err(), Some(ConfigError::ParticleOutOfRange { particle: usize::MAX, len: 4 }));
+    assert!(GridSprings::new(2, 2, -1.0_f64).is_err());
+    assert!(GridSprings::new(2, 2, 1.0_f64).unwrap().with_damping(f64::NAN).is_err());
+    // An empty grid is no force.
+    let empty = GridSprings::new(0, 5, 1.0_f64).unwrap();
+    assert_eq!(empty.springs(), 0);
+    assert_eq!(Force::<f64, 1>::damping_profile(&empty), None);
+    // A state shorter than the grid (only possible when bypassing validation) is an error.
+    let (x, m) = ([[0.0]; 3], [1.0; 3]);
+    let mut f = [[0.0]; 3];
+    assert_eq!(
+        grid.accumulate(&State { position: &x, velocity: &x, mass: &m }, &mut f),
+        Err(StepError::ParticleOutOfRange { particle: 11 })
+    );
+}
