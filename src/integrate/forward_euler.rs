@@ -46,10 +46,11 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ForwardEuler {
 /// One Euler step with one scratch buffer: `v' = v + dt f(x, v) / m`, then
 /// `x' = x + dt v` (Forward Euler) or `x' = x + dt v'` (`SYMPLECTIC`).
 ///
-/// Three passes after the force, each free of branches for floats (so that the compiler
-/// vectorises them): new velocities into the force buffer; new positions computed and every new
-/// value checked, with nothing written; then the commit, which recomputes `x + dt v` (the same
-/// operation on the same values, so the value checked).
+/// Two passes after the force, both free of branches for floats (so that the compiler
+/// vectorises them): new velocities into the force buffer, with the new positions computed and
+/// every new value checked (a branch-free reduction) and nothing written; then the commit over
+/// flat components, which recomputes `x + dt v` (the same operation on the same values, so the
+/// value checked).
 pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SYMPLECTIC: bool>(
     ws: Workspace<'_, S, D>,
     forces: &F,
@@ -60,26 +61,22 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
     let [f] = buffers::<S, D, 1>(scratch, n)?;
     evaluate(forces, position, velocity, mass, f)?;
 
-    // Pass 1: new velocities into `f` (scratch only).
-    for (i, ((fi, v), &w)) in f.iter_mut().zip(velocity.iter()).zip(inv_mass).enumerate() {
+    // Pass 1: new velocities into `f` (scratch only), new positions computed and every new
+    // value checked; the state is not written.
+    let mut finite = true;
+    for (i, (((fi, x), v), &w)) in f.iter_mut().zip(position.iter()).zip(velocity.iter()).zip(inv_mass).enumerate() {
         let h = dt.checked_mul(w).ok_or(overflow(i))?;
-        *fi = add_scaled(*v, h, *fi).ok_or(overflow(i))?;
-    }
-
-    // Pass 2: check the new positions and velocities; nothing is written.
-    let (x, v, nv) = (position.as_flattened(), velocity.as_flattened(), f.as_flattened());
-    let moved_by = if SYMPLECTIC { nv } else { v };
-    let mut finite = all_finite(nv);
-    for (k, (&x, &s)) in x.iter().zip(moved_by).enumerate() {
-        let nx = dt.checked_mul(s).and_then(|d| x.checked_add(d)).ok_or(overflow(k / D))?;
-        finite &= nx.is_finite();
+        let nv = add_scaled(*v, h, *fi).ok_or(overflow(i))?;
+        let nx = add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v }).ok_or(overflow(i))?;
+        finite &= all_finite(&nv) & all_finite(&nx);
+        *fi = nv;
     }
     if !finite {
         let particle = first_bad::<S, D, SYMPLECTIC>(f, position, velocity, dt).unwrap_or(0);
         return Err(StepError::NonFinite { particle });
     }
 
-    // Pass 3: commit. Every operation succeeded in pass 2, so the fallbacks are never taken.
+    // Pass 2: commit. Every operation succeeded in pass 1, so the fallbacks are never taken.
     let state = position.as_flattened_mut().iter_mut().zip(velocity.as_flattened_mut());
     for ((x, v), &nv) in state.zip(f.as_flattened()) {
         let s = if SYMPLECTIC { nv } else { *v };
