@@ -60,6 +60,7 @@ pub fn lattice_springs<S: Scalar>(c: usize) -> Vec<Spring<S>> {
 
 /// The seed demo's loop written naively in Rust, as `lattice_ref.cpp` writes it: a `Vec` of
 /// `[f32; 3]`, a per-node 4-neighbour stencil, then separate force, x and v passes.
+#[derive(Clone)]
 pub struct Naive {
     pub c: usize,
     pub x: Vec<[f32; 3]>,
