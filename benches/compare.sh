@@ -71,5 +71,5 @@ for c in "${sizes[@]}"; do
     done
     unset times sums
 done
-[ "$status" = 0 ] || echo "checksums differ by more than $TOL relative: the programs do not agree" >&2
+[ "$status" = 0 ] || echo "checksums differ by more than $tol relative: the programs do not agree" >&2
 exit "$status"

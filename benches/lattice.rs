@@ -45,7 +45,11 @@ fn bench_step<S: Scalar, F: Force<S, 3> + Clone, I: Integrator<S, 3>>(
         sys.step(&mut integrator, dt).unwrap();
     }
     group.bench_function(id, |b| {
-        b.iter_batched_ref(|| sys.clone(), |sys| sys.step(&mut integrator, black_box(dt)).unwrap(), BatchSize::LargeInput);
+        b.iter_batched_ref(
+            || sys.clone(),
+            |sys| sys.step(&mut integrator, black_box(dt)).unwrap(),
+            BatchSize::LargeInput,
+        );
     });
 }
 
@@ -70,7 +74,14 @@ fn sizes(c: &mut Criterion) {
             group.sample_size(10).measurement_time(Duration::from_secs(4));
         }
         let particles = lattice_particles::<f32>(cells);
-        bench_step(&mut group, BenchmarkId::from_parameter("mote grid"), &particles, grid::<f32>(cells), ForwardEuler, DT);
+        bench_step(
+            &mut group,
+            BenchmarkId::from_parameter("mote grid"),
+            &particles,
+            grid::<f32>(cells),
+            ForwardEuler,
+            DT,
+        );
         let springs = lattice_springs::<f32>(cells);
         bench_step(&mut group, BenchmarkId::from_parameter("mote spring list"), &particles, springs, ForwardEuler, DT);
         naive_baseline(&mut group, cells);
@@ -142,7 +153,14 @@ fn scalars(c: &mut Criterion) {
     bench_step(&mut group, id("f64 grid"), &lattice_particles::<f64>(cells), grid::<f64>(cells), ForwardEuler, DT);
     let q = lattice_particles::<I16F16>(cells);
     bench_step(&mut group, id("q16.16 grid"), &q, grid::<I16F16>(cells), ForwardEuler, DT);
-    bench_step(&mut group, id("f32 spring list"), &lattice_particles::<f32>(cells), lattice_springs::<f32>(cells), ForwardEuler, DT);
+    bench_step(
+        &mut group,
+        id("f32 spring list"),
+        &lattice_particles::<f32>(cells),
+        lattice_springs::<f32>(cells),
+        ForwardEuler,
+        DT,
+    );
     bench_step(&mut group, id("q16.16 spring list"), &q, lattice_springs::<I16F16>(cells), ForwardEuler, DT);
     naive_baseline(&mut group, cells);
     group.finish();

@@ -29,7 +29,7 @@
 //!   feature, `DynSystem` (runtime size, `Vec`); both run the same slice kernels.
 //! - Scalars: [`Scalar`] for `f32`, `f64`, and `fixed`'s `FixedI32<Frac>` / `FixedI64<Frac>`
 //!   (Q16.16 = `I16F16`, Q8.24 = `I8F24`, ...). Fixed-point overflow is an error, never a wrap.
-//! - Forces: [`AnchorSpring`], [`Spring`], [`Gravity`], [`Drag`], tuples of forces, and your own
+//! - Forces: [`AnchorSpring`], [`Spring`], [`GridSprings`] (a lattice without a spring list), [`Gravity`], [`Drag`], tuples of forces, and your own
 //!   through [`Force`].
 //! - Errors: building validates everything ([`ConfigError`]); a step that fails returns a
 //!   [`StepError`] and leaves the state exactly as it was.

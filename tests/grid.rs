@@ -23,14 +23,12 @@ impl Lcg {
     }
 }
 
+/// Positions, velocities, masses, the grid and the equivalent spring list.
+type Case<S, const D: usize> = (Vec<[S; D]>, Vec<[S; D]>, Vec<S>, GridSprings<S>, Vec<Spring<S>>);
+
 /// `offset + rows * cols + 1` particles (some before, one after the grid), every other
 /// particle pinned, random positions and velocities; the grid and the same springs as a list.
-fn case<S: Scalar, const D: usize>(
-    rows: usize,
-    cols: usize,
-    offset: usize,
-    seed: u64,
-) -> (Vec<[S; D]>, Vec<[S; D]>, Vec<S>, GridSprings<S>, Vec<Spring<S>>) {
+fn case<S: Scalar, const D: usize>(rows: usize, cols: usize, offset: usize, seed: u64) -> Case<S, D> {
     let n = offset + rows * cols + 1;
     let mut rng = Lcg(seed);
     let mut vec = |scale: f64| -> Vec<[S; D]> { (0..n).map(|_| [(); D].map(|()| s(rng.next() * scale))).collect() };
@@ -64,7 +62,8 @@ fn forces_agree<S: Scalar>(tol: f64) {
             let (mut fg, mut fl) = (start.clone(), start.clone());
             grid.accumulate(&state, &mut fg).unwrap();
             list.accumulate(&state, &mut fl).unwrap();
-            let (fg, fl): (Vec<_>, Vec<_>) = (fg.into_iter().map(to_f64).collect(), fl.into_iter().map(to_f64).collect());
+            let (fg, fl): (Vec<_>, Vec<_>) =
+                (fg.into_iter().map(to_f64).collect(), fl.into_iter().map(to_f64).collect());
             assert!(max_diff(&fg, &fl) <= tol, "{rows}x{cols}+{offset}: force differs by {}", max_diff(&fg, &fl));
             // Particles outside the grid are untouched.
             if offset > 0 {
@@ -76,7 +75,8 @@ fn forces_agree<S: Scalar>(tol: f64) {
             let (mut jg, mut jl) = (vec![[S::ZERO; 3]; x.len()], vec![[S::ZERO; 3]; x.len()]);
             grid.jacobian_product(&state, s(0.5), s(0.25), &w, &mut jg).unwrap();
             list.jacobian_product(&state, s(0.5), s(0.25), &w, &mut jl).unwrap();
-            let (jg, jl): (Vec<_>, Vec<_>) = (jg.into_iter().map(to_f64).collect(), jl.into_iter().map(to_f64).collect());
+            let (jg, jl): (Vec<_>, Vec<_>) =
+                (jg.into_iter().map(to_f64).collect(), jl.into_iter().map(to_f64).collect());
             assert!(max_diff(&jg, &jl) <= tol, "{rows}x{cols}: Jacobian product differs");
 
             let (eg, el) = (grid.potential_energy(&state).unwrap(), list.potential_energy(&state).unwrap());
@@ -113,7 +113,11 @@ fn reference_q16(rows: usize, cols: usize, k: i64, b: i64, x: &[[i32; 2]], v: &[
             let c = i * cols + j;
             let nb = |di: isize, dj: isize| {
                 let (ni, nj) = (i as isize + di, j as isize + dj);
-                if ni < 0 || nj < 0 || ni >= rows as isize || nj >= cols as isize { c } else { ni as usize * cols + nj as usize }
+                if ni < 0 || nj < 0 || ni >= rows as isize || nj >= cols as isize {
+                    c
+                } else {
+                    ni as usize * cols + nj as usize
+                }
             };
             for d in 0..2 {
                 let (mut dx, mut dv) = (0i64, 0i64);
@@ -135,7 +139,15 @@ fn fixed_point_force_is_bit_exact() {
         let bits = |a: &[[I16F16; 2]]| -> Vec<[i32; 2]> { a[..n].iter().map(|p| p.map(I16F16::to_bits)).collect() };
         let mut f = vec![[I16F16::from_bits(12345), I16F16::from_bits(-777)]; x.len()];
         let mut expected = bits(&f);
-        reference_q16(rows, cols, grid.stiffness().to_bits().into(), grid.damping().to_bits().into(), &bits(&x), &bits(&v), &mut expected);
+        reference_q16(
+            rows,
+            cols,
+            grid.stiffness().to_bits().into(),
+            grid.damping().to_bits().into(),
+            &bits(&x),
+            &bits(&v),
+            &mut expected,
+        );
         grid.accumulate(&State { position: &x, velocity: &v, mass: &m }, &mut f).unwrap();
         assert_eq!(bits(&f), expected, "{rows}x{cols}");
     }
@@ -179,16 +191,16 @@ fn validation() {
     let grid = GridSprings::new(3, 4, 1.0_f64).unwrap();
     let p = Particle::free([0.0], [0.0], 1.0).unwrap();
     assert!(DynSystem::new(&[p; 12], grid).is_ok());
-    assert_eq!(
-        DynSystem::new(&[p; 11], grid).err(),
-        Some(ConfigError::ParticleOutOfRange { particle: 11, len: 11 })
-    );
+    assert_eq!(DynSystem::new(&[p; 11], grid).err(), Some(ConfigError::ParticleOutOfRange { particle: 11, len: 11 }));
     assert_eq!(
         DynSystem::new(&[p; 13], grid.with_offset(2)).err(),
         Some(ConfigError::ParticleOutOfRange { particle: 13, len: 13 })
     );
     let huge = GridSprings::new(usize::MAX, 2, 1.0_f64).unwrap();
-    assert_eq!(DynSystem::new(&[p; 4], huge).err(), Some(ConfigError::ParticleOutOfRange { particle: usize::MAX, len: 4 }));
+    assert_eq!(
+        DynSystem::new(&[p; 4], huge).err(),
+        Some(ConfigError::ParticleOutOfRange { particle: usize::MAX, len: 4 })
+    );
     assert!(GridSprings::new(2, 2, -1.0_f64).is_err());
     assert!(GridSprings::new(2, 2, 1.0_f64).unwrap().with_damping(f64::NAN).is_err());
     // An empty grid is no force.
@@ -202,4 +214,52 @@ fn validation() {
         grid.accumulate(&State { position: &x, velocity: &x, mass: &m }, &mut f),
         Err(StepError::ParticleOutOfRange { particle: 11 })
     );
+}
+
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Any grid shape and offset on any state, in Q16.16 (where overflow is reachable) and f32:
+    /// a step never panics, an `Ok` step leaves a finite state, an error leaves it unchanged.
+    fn check<S: Scalar + std::fmt::Debug>(rows: usize, cols: usize, offset: usize, values: &[f64], k: f64, dt: f64) {
+        let n = offset + rows * cols + values.len() % 3;
+        let value = |i: usize| values.get(i % values.len().max(1)).copied().unwrap_or(0.0);
+        let particles: Vec<Particle<S, 2>> = (0..n)
+            .map(|i| {
+                let x = [value(2 * i), value(2 * i + 1)].map(|c| S::from_f64(c).unwrap_or(S::ZERO));
+                let v = [value(3 * i + 1), value(5 * i)].map(|c| S::from_f64(c / 4.0).unwrap_or(S::ZERO));
+                if i % 4 == 3 { Particle::pinned(x, v) } else { Particle::free(x, v, S::ONE) }.unwrap()
+            })
+            .collect();
+        let (Some(k), Some(dt)) = (S::from_f64(k), S::from_f64(dt)) else { return };
+        let Ok(grid) = GridSprings::new(rows, cols, k).and_then(|g| g.with_damping(k)) else { return };
+        let Ok(mut sys) = DynSystem::new(&particles, grid.with_offset(offset)) else {
+            assert!(offset + rows * cols > n);
+            return;
+        };
+        for _ in 0..4 {
+            let (x, v) = (sys.positions().to_vec(), sys.velocities().to_vec());
+            match sys.step(&mut SymplecticEuler, dt) {
+                Ok(()) => assert!(sys.positions().iter().chain(sys.velocities()).flatten().all(|c| c.is_finite())),
+                Err(_) => {
+                    assert_eq!((sys.positions(), sys.velocities()), (&x[..], &v[..]));
+                    return;
+                }
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 512, rng_seed: proptest::test_runner::RngSeed::Fixed(7), ..ProptestConfig::default() })]
+        #[test]
+        fn steps_never_panic_and_stay_atomic(
+            rows in 0usize..6, cols in 0usize..6, offset in 0usize..3,
+            values in proptest::collection::vec(-40000.0f64..40000.0, 0..40),
+            k in 0.0f64..300.0, dt in 0.0f64..2.0,
+        ) {
+            check::<I16F16>(rows, cols, offset, &values, k, dt);
+            check::<f32>(rows, cols, offset, &values, k * 1e30, dt);
+        }
+    }
 }

@@ -127,7 +127,14 @@ impl<S: Scalar> GridSprings<S> {
 
     /// `out_c -= kx sum_nb (x_c - x_nb) + bv sum_nb (v_c - v_nb)` for every node `c`: the
     /// force with `(k, b, x, v)`, its Jacobian product with `(cx k, cv b, w, w)`.
-    fn apply<const D: usize>(&self, kx: S, bv: S, x: &[[S; D]], v: &[[S; D]], out: &mut [[S; D]]) -> Result<(), StepError> {
+    fn apply<const D: usize>(
+        &self,
+        kx: S,
+        bv: S,
+        x: &[[S; D]],
+        v: &[[S; D]],
+        out: &mut [[S; D]],
+    ) -> Result<(), StepError> {
         let range = self.range()?;
         let missing = StepError::ParticleOutOfRange { particle: range.end.saturating_sub(1) };
         let x = x.get(range.clone()).ok_or(missing)?.as_flattened();
@@ -153,7 +160,9 @@ impl<S: Scalar> GridSprings<S> {
             // Inner rows: one loop over the whole row, whose left and right neighbour slices
             // run across the row ends; there, the node itself replaces the missing neighbour.
             let start = i * width;
-            let shifted = |s| start.checked_sub(D).and_then(|l| slice(s, l..l + width)).zip(slice(s, start + D..start + D + width));
+            let shifted = |s| {
+                start.checked_sub(D).and_then(|l| slice(s, l..l + width)).zip(slice(s, start + D..start + D + width))
+            };
             if let (Some((xl, xn)), Some((vl, vn))) = (shifted(x), shifted(v)) {
                 row.whole::<D>(out_row, (xl, vl), (xn, vn))?;
                 continue;
@@ -228,12 +237,17 @@ impl<S: Scalar> Row<'_, S> {
     /// across the row's ends; at the ends the node itself replaces them (a select, which keeps
     /// the loop vectorised).
     #[inline(always)]
-    fn whole<const D: usize>(&self, out: &mut [S], (xl, vl): (&[S], &[S]), (xn, vn): (&[S], &[S])) -> Result<(), StepError> {
+    fn whole<const D: usize>(
+        &self,
+        out: &mut [S],
+        (xl, vl): (&[S], &[S]),
+        (xn, vn): (&[S], &[S]),
+    ) -> Result<(), StepError> {
         let last = out.len().saturating_sub(D);
         let positions = self.x.iter().zip(xl).zip(xn).zip(self.xu).zip(self.xd);
         let velocities = self.v.iter().zip(vl).zip(vn).zip(self.vu).zip(self.vd);
         for (k, (o, (p, q))) in out.iter_mut().zip(positions.zip(velocities)).enumerate() {
-            let ends = |((((&c, &l), &r), &u), &d): ((((&S, &S), &S), &S), &S)| {
+            let ends = |((((&c, &l), &r), &u), &d): Stencil<'_, S>| {
                 let l = if k < D { c } else { l };
                 let r = if k >= last { c } else { r };
                 differences(((((&c, &l), &r), &u), &d))
@@ -249,9 +263,13 @@ impl<S: Scalar> Row<'_, S> {
     }
 }
 
+/// One component of a node and of its left, right, up and down neighbours, as the zipped
+/// slice iterators yield it.
+type Stencil<'a, S> = ((((&'a S, &'a S), &'a S), &'a S), &'a S);
+
 /// `(c - l) + (c - r) + (c - u) + (c - d)`.
 #[inline(always)]
-fn differences<S: Scalar>(((((&c, &l), &r), &u), &d): ((((&S, &S), &S), &S), &S)) -> Option<S> {
+fn differences<S: Scalar>(((((&c, &l), &r), &u), &d): Stencil<'_, S>) -> Option<S> {
     let a = c.checked_sub(l)?.checked_add(c.checked_sub(r)?)?;
     let b = c.checked_sub(u)?.checked_add(c.checked_sub(d)?)?;
     a.checked_add(b)
