@@ -66,3 +66,10 @@ pub(crate) fn dot<S: Scalar, const D: usize>(a: [S; D], b: [S; D]) -> Option<S> 
 pub(crate) fn is_finite<S: Scalar, const D: usize>(a: &[S; D]) -> bool {
     a.iter().all(|c| c.is_finite())
 }
+
+/// `true` when every value is finite; a branch-free reduction (unlike [`is_finite`]'s
+/// short-circuit), vectorised for floats and constant `true` for fixed point.
+#[inline(always)]
+pub(crate) fn all_finite<S: Scalar>(values: &[S]) -> bool {
+    values.iter().fold(true, |ok, v| ok & v.is_finite())
+}

@@ -203,6 +203,13 @@ struct Row<'a, S> {
 }
 
 impl<S: Scalar> Row<'_, S> {
+    /// `o - (kx dx + bv dv)`, the one update of both row loops; `None` on overflow.
+    #[inline(always)]
+    fn update(&self, o: S, dx: Option<S>, dv: Option<S>) -> Option<S> {
+        let t = self.kx.checked_mul(dx?)?.checked_add(self.bv.checked_mul(dv?)?)?;
+        o.checked_sub(t)
+    }
+
     /// The stencil on `len` flat components of the row from `start`; the left and right
     /// neighbour slices start at the components of the neighbours of component `start`.
     #[inline(always)]
@@ -221,12 +228,7 @@ impl<S: Scalar> Row<'_, S> {
         let positions = own(self.x).iter().zip(head(xl)).zip(head(xn)).zip(own(self.xu)).zip(own(self.xd));
         let velocities = own(self.v).iter().zip(head(vl)).zip(head(vn)).zip(own(self.vu)).zip(own(self.vd));
         for (k, (o, (p, q))) in out.iter_mut().zip(positions.zip(velocities)).enumerate() {
-            let f = differences(p)
-                .and_then(|dx| self.kx.checked_mul(dx))
-                .zip(differences(q).and_then(|dv| self.bv.checked_mul(dv)))
-                .and_then(|(a, b)| a.checked_add(b))
-                .and_then(|t| o.checked_sub(t));
-            *o = f.ok_or(overflow(self.first + (start + k) / D))?;
+            *o = self.update(*o, differences(p), differences(q)).ok_or(overflow(self.first + (start + k) / D))?;
         }
         Ok(())
     }
@@ -252,12 +254,7 @@ impl<S: Scalar> Row<'_, S> {
                 let r = if k >= last { c } else { r };
                 differences(((((&c, &l), &r), &u), &d))
             };
-            let f = ends(p)
-                .and_then(|dx| self.kx.checked_mul(dx))
-                .zip(ends(q).and_then(|dv| self.bv.checked_mul(dv)))
-                .and_then(|(a, b)| a.checked_add(b))
-                .and_then(|t| o.checked_sub(t));
-            *o = f.ok_or(overflow(self.first + k / D))?;
+            *o = self.update(*o, ends(p), ends(q)).ok_or(overflow(self.first + k / D))?;
         }
         Ok(())
     }

@@ -1,7 +1,7 @@
 //! Forward (explicit) Euler, the left-rectangle rule.
 
 use super::{Integrator, Workspace, buffers, evaluate, overflow};
-use crate::vector::{add_scaled, is_finite};
+use crate::vector::{add_scaled, all_finite, is_finite};
 use crate::{Force, Scalar, StepError};
 
 /// Forward Euler, exactly as the seed writes it: both updates use the state at step `k`.
@@ -84,13 +84,6 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
         *v = nv;
     }
     Ok(())
-}
-
-/// `true` when every value is finite; a branch-free reduction, vectorised for floats (and
-/// constant `true` for fixed point).
-#[inline(always)]
-pub(crate) fn all_finite<S: Scalar>(values: &[S]) -> bool {
-    values.iter().fold(true, |ok, v| ok & v.is_finite())
 }
 
 /// The first particle with a non-finite new velocity or position.

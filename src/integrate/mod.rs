@@ -132,9 +132,9 @@ pub(crate) fn commit<S: Scalar, const D: usize>(
     nx: &[[S; D]],
     nv: &[[S; D]],
 ) -> Result<(), StepError> {
-    use crate::vector::is_finite;
+    use crate::vector::{all_finite, is_finite};
     let (flat_x, flat_v) = (nx.as_flattened(), nv.as_flattened());
-    if !(forward_euler::all_finite(flat_x) & forward_euler::all_finite(flat_v)) {
+    if !(all_finite(flat_x) & all_finite(flat_v)) {
         let particle = nx.iter().zip(nv).position(|(x, v)| !is_finite(x) || !is_finite(v)).unwrap_or(0);
         return Err(StepError::NonFinite { particle });
     }
