@@ -100,6 +100,36 @@ per_scalar!(forces_agree {
     q8_24: I8F24 => 8.0 / 16_777_216.0,
 });
 
+/// `assign` (what the integrators call; floats take a whole-span path for the inner rows) gives
+/// the bits of `accumulate` into a zeroed buffer, also inside a tuple, whatever the buffer held.
+fn assign_is_accumulate_into_zero<S: Scalar>((): ()) {
+    let bits = |f: Vec<[S; 3]>| -> Vec<[u64; 3]> { f.into_iter().map(|p| to_f64(p).map(f64::to_bits)).collect() };
+    for (rows, cols) in SHAPES.into_iter().chain([(41, 41), (3, 1), (4, 2)]) {
+        for offset in [0, 2] {
+            let (x, v, m, grid, _) = case::<S, 3>(rows, cols, offset, 11 + rows as u64 * 7 + cols as u64);
+            let state = State { position: &x, velocity: &v, mass: &m };
+            let garbage: Vec<[S; 3]> = x.iter().map(|p| p.map(|c| c.checked_add(S::ONE).unwrap())).collect();
+            let mut zeroed = vec![[S::ZERO; 3]; x.len()];
+            grid.accumulate(&state, &mut zeroed).unwrap();
+            let mut assigned = garbage.clone();
+            grid.assign(&state, &mut assigned).unwrap();
+            assert_eq!(bits(assigned), bits(zeroed.clone()), "{rows}x{cols}+{offset}");
+
+            let gravity = mote::Gravity::new([s(0.5), S::ZERO, s(-1.0)]).unwrap();
+            gravity.accumulate(&state, &mut zeroed).unwrap();
+            let mut assigned = garbage.clone();
+            (grid, gravity).assign(&state, &mut assigned).unwrap();
+            assert_eq!(bits(assigned), bits(zeroed), "{rows}x{cols}+{offset}: tuple");
+        }
+    }
+}
+per_scalar!(assign_is_accumulate_into_zero {
+    f64: f64 => (),
+    f32: f32 => (),
+    q16_16: I16F16 => (),
+    q8_24: I8F24 => (),
+});
+
 /// Q16.16 bits of the grid force, computed with plain integers: the documented formula
 /// `f_c -= k sum(x_c - x_nb) + b sum(v_c - v_nb)` with products rounded half to even.
 fn reference_q16(rows: usize, cols: usize, k: i64, b: i64, x: &[[i32; 2]], v: &[[i32; 2]], f: &mut [[i32; 2]]) {

@@ -125,9 +125,10 @@ impl<S: Scalar> GridSprings<S> {
         last.map(|end| self.offset..end).ok_or(StepError::ParticleOutOfRange { particle: usize::MAX })
     }
 
-    /// `out_c -= kx sum_nb (x_c - x_nb) + bv sum_nb (v_c - v_nb)` for every node `c`: the
-    /// force with `(k, b, x, v)`, its Jacobian product with `(cx k, cv b, w, w)`.
-    fn apply<const D: usize>(
+    /// `out_c -= kx sum_nb (x_c - x_nb) + bv sum_nb (v_c - v_nb)` for every node `c` (with
+    /// `ASSIGN`, `out_c = 0 - ...`, and zero outside the grid): the force with `(k, b, x, v)`,
+    /// its Jacobian product with `(cx k, cv b, w, w)`.
+    fn apply<const D: usize, const ASSIGN: bool>(
         &self,
         kx: S,
         bv: S,
@@ -139,10 +140,39 @@ impl<S: Scalar> GridSprings<S> {
         let missing = StepError::ParticleOutOfRange { particle: range.end.saturating_sub(1) };
         let x = x.get(range.clone()).ok_or(missing)?.as_flattened();
         let v = v.get(range.clone()).ok_or(missing)?.as_flattened();
-        let out = out.get_mut(range).ok_or(missing)?.as_flattened_mut();
+        if out.len() < range.end {
+            return Err(missing);
+        }
+        let (before, rest) = out.split_at_mut(range.start);
+        let (out, after) = rest.split_at_mut(range.end - range.start);
+        if ASSIGN {
+            before.fill([S::ZERO; D]);
+            after.fill([S::ZERO; D]);
+        }
+        let out = out.as_flattened_mut();
         let width = self.cols * D;
         if width == 0 {
             return Ok(());
+        }
+        // Floats, when overwriting: the inner rows as one flat span, one long loop that the
+        // compiler vectorises (many short row loops spend much of their time in remainders).
+        // Its left and right neighbours run across the row ends, so the two end nodes of every
+        // inner row are recomputed below. Fixed point keeps to rows: a wrong end value there
+        // could report an overflow that does not exist.
+        let bulk = ASSIGN && !S::IS_FIXED && self.rows >= 3 && self.cols >= 2;
+        if bulk {
+            let n = (self.rows - 2) * width;
+            let span = |s, from: usize| slice(s, from..from + n);
+            let ((xc, xl), (xn, xu)) = ((span(x, width), span(x, width - D)), (span(x, width + D), span(x, 0)));
+            let ((vc, vl), (vn, vu)) = ((span(v, width), span(v, width - D)), (span(v, width + D), span(v, 0)));
+            let (xd, vd) = (span(x, 2 * width), span(v, 2 * width));
+            let o = out.get_mut(width..width + n);
+            if let (Some(o), Some(x), Some(xl), Some(xn), Some(xu), Some(xd)) = (o, xc, xl, xn, xu, xd)
+                && let (Some(v), Some(vl), Some(vn), Some(vu), Some(vd)) = (vc, vl, vn, vu, vd)
+            {
+                let row = Row { kx, bv, x, v, xu, vu, xd, vd, first: self.offset + self.cols };
+                row.nodes::<D, ASSIGN>(o, 0, n, (xl, vl), (xn, vn))?;
+            }
         }
         let rows = x.chunks_exact(width).zip(v.chunks_exact(width));
         for (i, (out_row, (xr, vr))) in out.chunks_exact_mut(width).zip(rows).enumerate() {
@@ -154,7 +184,14 @@ impl<S: Scalar> GridSprings<S> {
             let (xd, vd) = (neighbour(x, down.clone(), xr), neighbour(v, down, vr));
             let row = Row { kx, bv, x: xr, v: vr, xu, vu, xd, vd, first: self.offset + i * self.cols };
             if self.cols == 1 {
-                row.nodes::<D>(out_row, 0, D, (xr, vr), (xr, vr))?;
+                row.nodes::<D, ASSIGN>(out_row, 0, D, (xr, vr), (xr, vr))?;
+                continue;
+            }
+            let last = width - D;
+            let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
+            if bulk && i > 0 && i + 1 < self.rows {
+                row.nodes::<D, ASSIGN>(out_row, 0, D, (xr, vr), from(D))?;
+                row.nodes::<D, ASSIGN>(out_row, last, D, from(last - D), from(last))?;
                 continue;
             }
             // Inner rows: one loop over the whole row, whose left and right neighbour slices
@@ -164,15 +201,13 @@ impl<S: Scalar> GridSprings<S> {
                 start.checked_sub(D).and_then(|l| slice(s, l..l + width)).zip(slice(s, start + D..start + D + width))
             };
             if let (Some((xl, xn)), Some((vl, vn))) = (shifted(x), shifted(v)) {
-                row.whole::<D>(out_row, (xl, vl), (xn, vn))?;
+                row.whole::<D, ASSIGN>(out_row, (xl, vl), (xn, vn))?;
                 continue;
             }
             // Column 0 (no left neighbour), the interior columns, the last column (no right).
-            let last = width - D;
-            let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
-            row.nodes::<D>(out_row, 0, D, (xr, vr), from(D))?;
-            row.nodes::<D>(out_row, D, last - D, (xr, vr), from(2 * D))?;
-            row.nodes::<D>(out_row, last, D, from(last - D), from(last))?;
+            row.nodes::<D, ASSIGN>(out_row, 0, D, (xr, vr), from(D))?;
+            row.nodes::<D, ASSIGN>(out_row, D, last - D, (xr, vr), from(2 * D))?;
+            row.nodes::<D, ASSIGN>(out_row, last, D, from(last - D), from(last))?;
         }
         Ok(())
     }
@@ -203,17 +238,18 @@ struct Row<'a, S> {
 }
 
 impl<S: Scalar> Row<'_, S> {
-    /// `o - (kx dx + bv dv)`, the one update of both row loops; `None` on overflow.
+    /// `o - (kx dx + bv dv)` (`0 - ...` with `ASSIGN`), the one update of both row loops;
+    /// `None` on overflow.
     #[inline(always)]
-    fn update(&self, o: S, dx: Option<S>, dv: Option<S>) -> Option<S> {
+    fn update<const ASSIGN: bool>(&self, o: S, dx: Option<S>, dv: Option<S>) -> Option<S> {
         let t = self.kx.checked_mul(dx?)?.checked_add(self.bv.checked_mul(dv?)?)?;
-        o.checked_sub(t)
+        (if ASSIGN { S::ZERO } else { o }).checked_sub(t)
     }
 
     /// The stencil on `len` flat components of the row from `start`; the left and right
     /// neighbour slices start at the components of the neighbours of component `start`.
     #[inline(always)]
-    fn nodes<const D: usize>(
+    fn nodes<const D: usize, const ASSIGN: bool>(
         &self,
         out: &mut [S],
         start: usize,
@@ -228,7 +264,9 @@ impl<S: Scalar> Row<'_, S> {
         let positions = own(self.x).iter().zip(head(xl)).zip(head(xn)).zip(own(self.xu)).zip(own(self.xd));
         let velocities = own(self.v).iter().zip(head(vl)).zip(head(vn)).zip(own(self.vu)).zip(own(self.vd));
         for (k, (o, (p, q))) in out.iter_mut().zip(positions.zip(velocities)).enumerate() {
-            *o = self.update(*o, differences(p), differences(q)).ok_or(overflow(self.first + (start + k) / D))?;
+            *o = self
+                .update::<ASSIGN>(*o, differences(p), differences(q))
+                .ok_or(overflow(self.first + (start + k) / D))?;
         }
         Ok(())
     }
@@ -239,7 +277,7 @@ impl<S: Scalar> Row<'_, S> {
     /// across the row's ends; at the ends the node itself replaces them (a select, which keeps
     /// the loop vectorised).
     #[inline(always)]
-    fn whole<const D: usize>(
+    fn whole<const D: usize, const ASSIGN: bool>(
         &self,
         out: &mut [S],
         (xl, vl): (&[S], &[S]),
@@ -254,7 +292,7 @@ impl<S: Scalar> Row<'_, S> {
                 let r = if k >= last { c } else { r };
                 differences(((((&c, &l), &r), &u), &d))
             };
-            *o = self.update(*o, ends(p), ends(q)).ok_or(overflow(self.first + k / D))?;
+            *o = self.update::<ASSIGN>(*o, ends(p), ends(q)).ok_or(overflow(self.first + k / D))?;
         }
         Ok(())
     }
@@ -282,7 +320,11 @@ impl<S: Scalar, const D: usize> Force<S, D> for GridSprings<S> {
     }
 
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-        self.apply(self.stiffness, self.damping, state.position, state.velocity, force)
+        self.apply::<D, false>(self.stiffness, self.damping, state.position, state.velocity, force)
+    }
+
+    fn assign(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+        self.apply::<D, true>(self.stiffness, self.damping, state.position, state.velocity, force)
     }
 
     fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
@@ -315,7 +357,7 @@ impl<S: Scalar, const D: usize> Force<S, D> for GridSprings<S> {
         let e = StepError::Overflow { particle: None };
         let kx = cx.checked_mul(self.stiffness).ok_or(e)?;
         let bv = cv.checked_mul(self.damping).ok_or(e)?;
-        self.apply(kx, bv, w, w, out)
+        self.apply::<D, false>(kx, bv, w, w, out)
     }
 
     fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {

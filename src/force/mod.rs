@@ -117,6 +117,31 @@ pub trait Force<S: Scalar, const D: usize> {
     /// force refers to a particle `force` does not have.
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError>;
 
+    /// Writes this force's contribution for every particle into `force`, overwriting what it
+    /// held: the same values, bit for bit, as [`accumulate`](Self::accumulate) into a zeroed
+    /// buffer. The integrators evaluate forces through it. The default zeroes `force` and
+    /// accumulates; a force that can write every value directly overrides it to save that pass
+    /// ([`GridSprings`] does). A tuple assigns its first element and accumulates the others.
+    ///
+    /// # Errors
+    ///
+    /// As [`accumulate`](Self::accumulate); `force` may then hold partial values.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use mote::{Force, Gravity, State};
+    /// let (x, v, m) = ([[0.0_f32, 0.0]], [[0.0, 0.0]], [2.0]);
+    /// let mut f = [[5.0, 5.0]]; // stale values are overwritten
+    /// Gravity::new([0.0, -9.75])?.assign(&State { position: &x, velocity: &v, mass: &m }, &mut f)?;
+    /// assert_eq!(f, [[0.0, -19.5]]);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    fn assign(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+        force.fill([S::ZERO; D]);
+        self.accumulate(state, force)
+    }
+
     /// The potential energy of the force at this state; zero for non-conservative forces (drag,
     /// damping), which is the default.
     ///
@@ -248,6 +273,9 @@ macro_rules! delegate_force {
         fn accumulate(&$self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
             $inner.accumulate(state, force)
         }
+        fn assign(&$self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+            $inner.assign(state, force)
+        }
         fn potential_energy(&$self, state: &State<'_, S, D>) -> Result<S, StepError> {
             $inner.potential_energy(state)
         }
@@ -283,6 +311,10 @@ macro_rules! impl_tuple {
             }
             fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
                 $(self.$idx.accumulate(state, force)?;)+
+                Ok(())
+            }
+            fn assign(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+                $(if $idx == 0 { self.$idx.assign(state, force)? } else { self.$idx.accumulate(state, force)? })+
                 Ok(())
             }
             fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {

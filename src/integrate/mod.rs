@@ -99,7 +99,7 @@ pub(crate) fn buffers<'s, S, const D: usize, const COUNT: usize>(
     Ok(out)
 }
 
-/// Evaluates `forces` at (`x`, `v`) into `f` (zeroed first).
+/// Evaluates `forces` at (`x`, `v`) into `f` (overwritten, [`Force::assign`]).
 #[inline]
 pub(crate) fn evaluate<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     forces: &F,
@@ -108,8 +108,7 @@ pub(crate) fn evaluate<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     mass: &[S],
     f: &mut [[S; D]],
 ) -> Result<(), StepError> {
-    f.fill([S::ZERO; D]);
-    forces.accumulate(&crate::State { position, velocity, mass }, f)
+    forces.assign(&crate::State { position, velocity, mass }, f)
 }
 
 /// `x + h v`, the building block of every stage; `None` on fixed-point overflow.
