@@ -2,29 +2,38 @@
 //! same arguments and output, for `benches/compare.sh`:
 //!
 //! ```text
-//! cargo run --release --features std --example lattice_timing -- grid|list|naive [C] [STEPS]
+//! cargo run --release --features std --example lattice_timing -- KIND [C] [STEPS]
 //! ```
 //!
-//! `grid` is a `System`-like `DynSystem` with `GridSprings`, `list` the same with a `Vec` of
-//! `Spring`s, `naive` the plain Rust baseline of `benches/common.rs`. Prints
+//! KIND `grid` is a `System`-like `DynSystem` with `GridSprings`, `list` the same with a `Vec`
+//! of `Spring`s (both f32), `grid-f64` and `grid-q16` the grid in f64 and Q16.16, `naive` the
+//! plain Rust baseline of `benches/common.rs`. Prints
 //! `checksum X ns_per_substep Y ns_per_particle_substep Z`.
 
 #[path = "../benches/common.rs"]
 mod common;
 
 use common::{Naive, checksum, lattice_particles, lattice_springs};
-use mote::{DynSystem, Force, ForwardEuler, GridSprings};
+use fixed::types::I16F16;
+use mote::{DynSystem, Force, ForwardEuler, GridSprings, Scalar};
 use std::process::ExitCode;
 use std::time::Instant;
 
-fn run<F: Force<f32, 3>>(c: usize, steps: usize, forces: F) -> Result<(f64, f64), mote::StepError> {
-    let mut sys = DynSystem::new(&lattice_particles::<f32>(c), forces).map_err(|_| mote::StepError::InvalidTimeStep)?;
+fn run<S: Scalar, F: Force<S, 3>>(c: usize, steps: usize, forces: F) -> Result<(f64, f64), mote::StepError> {
+    let mut sys = DynSystem::new(&lattice_particles::<S>(c), forces).map_err(|_| mote::StepError::InvalidTimeStep)?;
+    let dt = S::from_f64(0.01).ok_or(mote::StepError::InvalidTimeStep)?;
     let t0 = Instant::now();
     for _ in 0..steps {
-        sys.step(&mut ForwardEuler, 0.01)?;
+        sys.step(&mut ForwardEuler, dt)?;
     }
     let ns = t0.elapsed().as_nanos() as f64 / steps as f64;
-    Ok((checksum(sys.positions().iter().map(|p| p.map(f64::from))), ns))
+    Ok((checksum(sys.positions().iter().map(|p| p.map(S::to_f64))), ns))
+}
+
+fn grid<S: Scalar>(c: usize) -> Result<GridSprings<S>, mote::StepError> {
+    let bad = mote::StepError::InvalidTimeStep;
+    let (k, b) = (S::from_f64(1.0).ok_or(bad)?, S::from_f64(0.2).ok_or(bad)?);
+    GridSprings::new(c + 1, c + 1, k).and_then(|g| g.with_damping(b)).map_err(|_| bad)
 }
 
 fn main() -> ExitCode {
@@ -33,14 +42,15 @@ fn main() -> ExitCode {
     let c: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(40);
     let steps: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(4000);
     if c < 2 || steps == 0 {
-        eprintln!("usage: lattice_timing grid|list|naive [C >= 2] [STEPS >= 1]");
+        eprintln!("usage: lattice_timing grid|grid-f64|grid-q16|list|naive [C >= 2] [STEPS >= 1]");
         return ExitCode::from(2);
     }
     let n = (c + 1) * (c + 1);
-    let grid = || GridSprings::new(c + 1, c + 1, 1.0_f32).and_then(|g| g.with_damping(0.2));
     let result = match kind {
-        "grid" => grid().map_err(|_| mote::StepError::InvalidTimeStep).and_then(|g| run(c, steps, g)),
-        "list" => run(c, steps, lattice_springs::<f32>(c)),
+        "grid" => grid::<f32>(c).and_then(|g| run(c, steps, g)),
+        "grid-f64" => grid::<f64>(c).and_then(|g| run(c, steps, g)),
+        "grid-q16" => grid::<I16F16>(c).and_then(|g| run(c, steps, g)),
+        "list" => run::<f32, _>(c, steps, lattice_springs::<f32>(c)),
         "naive" => {
             let mut naive = Naive::new(c);
             let t0 = Instant::now();
@@ -51,7 +61,7 @@ fn main() -> ExitCode {
             Ok((checksum(naive.x.iter().map(|p| p.map(f64::from))), ns))
         }
         other => {
-            eprintln!("unknown kind {other:?}: grid, list or naive");
+            eprintln!("unknown kind {other:?}: grid, grid-f64, grid-q16, list or naive");
             return ExitCode::from(2);
         }
     };

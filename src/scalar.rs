@@ -96,6 +96,59 @@ pub trait Scalar:
     fn checked_abs(self) -> Option<Self> {
         if self < Self::ZERO { self.checked_neg() } else { Some(self) }
     }
+
+    /// `self + rhs` with an overflow flag instead of an `Option`: `(sum, false)` exactly when
+    /// [`checked_add`](Self::checked_add) gives `Some(sum)`, and `(unspecified, true)` when it
+    /// gives `None`. Kernels that OR the flags together run without early exits, which lets the
+    /// compiler vectorise them (fixed point: a wrapping add and a sign test, no branch). The
+    /// default derives it from `checked_add`.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use fixed::types::I16F16;
+    /// use mote::Scalar;
+    /// assert_eq!(Scalar::overflowing_add(1.5_f32, 2.0), (3.5, false));
+    /// assert_eq!(Scalar::overflowing_add(I16F16::MAX, I16F16::DELTA).1, true);
+    /// ```
+    #[inline(always)]
+    fn overflowing_add(self, rhs: Self) -> (Self, bool) {
+        self.checked_add(rhs).map_or((Self::ZERO, true), |r| (r, false))
+    }
+
+    /// `self - rhs` with an overflow flag, as [`overflowing_add`](Self::overflowing_add) is to
+    /// [`checked_add`](Self::checked_add).
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use fixed::types::I16F16;
+    /// use mote::Scalar;
+    /// assert_eq!(Scalar::overflowing_sub(1.5_f64, 2.0), (-0.5, false));
+    /// assert_eq!(Scalar::overflowing_sub(I16F16::MIN, I16F16::DELTA).1, true);
+    /// ```
+    #[inline(always)]
+    fn overflowing_sub(self, rhs: Self) -> (Self, bool) {
+        self.checked_sub(rhs).map_or((Self::ZERO, true), |r| (r, false))
+    }
+
+    /// `self * rhs` with an overflow flag, as [`overflowing_add`](Self::overflowing_add) is to
+    /// [`checked_add`](Self::checked_add): the same rounding as
+    /// [`checked_mul`](Self::checked_mul) (fixed point: to nearest, ties to even, branch-free).
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use fixed::types::I16F16;
+    /// use mote::Scalar;
+    /// let q = I16F16::from_bits;
+    /// assert_eq!(Scalar::overflowing_mul(q(3), q(1 << 15)), (q(2), false)); // 1.5 ulp -> 2
+    /// assert_eq!(Scalar::overflowing_mul(q(300 << 16), q(300 << 16)).1, true);
+    /// ```
+    #[inline(always)]
+    fn overflowing_mul(self, rhs: Self) -> (Self, bool) {
+        self.checked_mul(rhs).map_or((Self::ZERO, true), |r| (r, false))
+    }
 }
 
 macro_rules! impl_float {
@@ -126,6 +179,18 @@ macro_rules! impl_float {
             #[inline(always)]
             fn checked_neg(self) -> Option<Self> {
                 Some(-self)
+            }
+            #[inline(always)]
+            fn overflowing_add(self, rhs: Self) -> (Self, bool) {
+                (self + rhs, false)
+            }
+            #[inline(always)]
+            fn overflowing_sub(self, rhs: Self) -> (Self, bool) {
+                (self - rhs, false)
+            }
+            #[inline(always)]
+            fn overflowing_mul(self, rhs: Self) -> (Self, bool) {
+                (self * rhs, false)
             }
             #[inline]
             fn checked_sqrt(self) -> Option<Self> {
@@ -169,19 +234,42 @@ macro_rules! round_mul {
             if frac == 0 {
                 return <$bits>::try_from(p).ok();
             }
+            // Branch-free round half to even: adding `half - 1` carries into the integer part
+            // exactly when the remainder exceeds one half, and the integer part's lowest bit
+            // tips a tie up when that part is odd. `|p| < 2^(2 bits - 2)`: no overflow.
             let half: $wide = 1 << (frac - 1);
-            let rem = p & ((half << 1) - 1);
-            let floor = p >> frac;
-            let up = rem > half || (rem == half && floor & 1 == 1);
-            <$bits>::try_from(if up { floor + 1 } else { floor }).ok()
+            let odd = (p >> frac) & 1;
+            <$bits>::try_from((p + (half - 1) + odd) >> frac).ok()
         }
     };
 }
 round_mul!(mul_i32, i32, i64);
 round_mul!(mul_i64, i64, i128);
 
+/// [`round_mul!`]'s product with an overflow flag instead of an `Option`, without a branch:
+/// `(bits, false)` exactly when the checked product is `Some(bits)`.
+macro_rules! round_mul_flag {
+    ($name:ident, $bits:ty, $wide:ty) => {
+        #[inline(always)]
+        #[allow(clippy::cast_possible_truncation)]
+        fn $name(a: $bits, b: $bits, frac: u32) -> ($bits, bool) {
+            let p = <$wide>::from(a) * <$wide>::from(b);
+            let r = if frac == 0 {
+                p
+            } else {
+                let half: $wide = 1 << (frac - 1);
+                (p + (half - 1) + ((p >> frac) & 1)) >> frac
+            };
+            let narrow = r as $bits;
+            (narrow, <$wide>::from(narrow) != r)
+        }
+    };
+}
+round_mul_flag!(mul_flag_i32, i32, i64);
+round_mul_flag!(mul_flag_i64, i64, i128);
+
 macro_rules! impl_fixed {
-    ($fixed:ident, $leq:ident, $mul:ident) => {
+    ($fixed:ident, $leq:ident, $mul:ident, $mul_flag:ident) => {
         impl<Frac> Scalar for $fixed<Frac>
         where
             Frac: $leq + Send + Sync + 'static,
@@ -206,6 +294,26 @@ macro_rules! impl_fixed {
             #[inline(always)]
             fn checked_mul(self, rhs: Self) -> Option<Self> {
                 $mul(self.to_bits(), rhs.to_bits(), Self::FRAC_NBITS).map(Self::from_bits)
+            }
+            #[inline(always)]
+            fn overflowing_add(self, rhs: Self) -> (Self, bool) {
+                // Overflow exactly when both operands differ in sign from the wrapped sum.
+                let (a, b) = (self.to_bits(), rhs.to_bits());
+                let r = a.wrapping_add(b);
+                (Self::from_bits(r), (a ^ r) & (b ^ r) < 0)
+            }
+            #[inline(always)]
+            fn overflowing_sub(self, rhs: Self) -> (Self, bool) {
+                // Overflow exactly when the operands differ in sign and the result's sign is not
+                // the minuend's.
+                let (a, b) = (self.to_bits(), rhs.to_bits());
+                let r = a.wrapping_sub(b);
+                (Self::from_bits(r), (a ^ b) & (a ^ r) < 0)
+            }
+            #[inline(always)]
+            fn overflowing_mul(self, rhs: Self) -> (Self, bool) {
+                let (r, overflow) = $mul_flag(self.to_bits(), rhs.to_bits(), Self::FRAC_NBITS);
+                (Self::from_bits(r), overflow)
             }
             #[inline(always)]
             fn checked_div(self, rhs: Self) -> Option<Self> {
@@ -235,8 +343,8 @@ macro_rules! impl_fixed {
     };
 }
 
-impl_fixed!(FixedI32, LeEqU32, mul_i32);
-impl_fixed!(FixedI64, LeEqU64, mul_i64);
+impl_fixed!(FixedI32, LeEqU32, mul_i32, mul_flag_i32);
+impl_fixed!(FixedI64, LeEqU64, mul_i64, mul_flag_i64);
 
 /// Report name of a fixed-point format, `"q<int>.<frac>"`, for the formats that have a short
 /// name here; others are reported as `"fixed"`.
@@ -251,6 +359,7 @@ const fn fixed_name(int_bits: u32, frac_bits: u32) -> &'static str {
 }
 
 #[cfg(test)]
+#[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap, clippy::cast_sign_loss)]
 mod tests {
     use super::*;
     use fixed::types::{I8F24, I16F16};
@@ -305,6 +414,100 @@ mod tests {
             Scalar::checked_mul(fixed::types::I32F32::MIN, fixed::types::I32F32::ONE),
             Some(fixed::types::I32F32::MIN)
         );
+    }
+
+    /// The branch-free rounding against the definition (floor, remainder, tie to even), in
+    /// i128, on random operands of every magnitude (fixed seed) and on ties and extremes.
+    #[test]
+    fn fixed_multiplication_matches_the_definition() {
+        fn reference(a: i128, b: i128, frac: u32, min: i128, max: i128) -> Option<i128> {
+            let (p, one) = (a * b, 1_i128 << frac);
+            let (floor, rem) = (p.div_euclid(one), p.rem_euclid(one));
+            let up = rem > one / 2 || (rem == one / 2 && floor % 2 != 0);
+            Some(floor + i128::from(up)).filter(|r| (min..=max).contains(r))
+        }
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            // every magnitude: a random number of the low bits, random sign
+            let bits = (seed >> 58) as u32;
+            let v = (seed as i64) >> bits.min(62);
+            if seed & 1 == 0 { v } else { -v }
+        };
+        let check32 = |a: i32, b: i32| {
+            let want = reference(a.into(), b.into(), 16, i32::MIN.into(), i32::MAX.into());
+            let got = Scalar::checked_mul(I16F16::from_bits(a), I16F16::from_bits(b)).map(|r| i128::from(r.to_bits()));
+            assert_eq!(got, want, "q16.16 {a} * {b}");
+            let want = reference(a.into(), b.into(), 24, i32::MIN.into(), i32::MAX.into());
+            let got = Scalar::checked_mul(I8F24::from_bits(a), I8F24::from_bits(b)).map(|r| i128::from(r.to_bits()));
+            assert_eq!(got, want, "q8.24 {a} * {b}");
+        };
+        let check64 = |a: i64, b: i64| {
+            let want = reference(a.into(), b.into(), 32, i64::MIN.into(), i64::MAX.into());
+            let q = fixed::types::I32F32::from_bits;
+            let got = Scalar::checked_mul(q(a), q(b)).map(|r| i128::from(r.to_bits()));
+            assert_eq!(got, want, "q32.32 {a} * {b}");
+        };
+        let edges32 = [0, 1, -1, 1 << 15, -(1 << 15), 3 << 15, i32::MAX, i32::MIN, i32::MAX - 1, i32::MIN + 1];
+        let edges64 = [0, 1, -1, 1 << 31, -(1 << 31), 3 << 31, i64::MAX, i64::MIN, i64::MAX - 1, i64::MIN + 1];
+        for (a, b) in edges32.iter().flat_map(|&a| edges32.iter().map(move |&b| (a, b))) {
+            check32(a, b);
+        }
+        for (a, b) in edges64.iter().flat_map(|&a| edges64.iter().map(move |&b| (a, b))) {
+            check64(a, b);
+        }
+        for _ in 0..100_000 {
+            let (a, b) = (next(), next());
+            check32(a as i32, b as i32);
+            check64(a, b);
+        }
+    }
+
+    /// The flagged operations agree with the checked ones: the same value when there is no
+    /// overflow, the flag exactly when there is (random operands, fixed seed, and extremes).
+    #[test]
+    fn overflowing_operations_agree_with_checked() {
+        fn agree<S: Scalar + core::fmt::Debug>(a: S, b: S) {
+            let pairs = [
+                (a.checked_add(b), a.overflowing_add(b)),
+                (a.checked_sub(b), a.overflowing_sub(b)),
+                (a.checked_mul(b), a.overflowing_mul(b)),
+            ];
+            for (op, (checked, (value, overflow))) in ["+", "-", "*"].into_iter().zip(pairs) {
+                match checked {
+                    Some(c) => {
+                        assert!(!overflow && c.to_f64().to_bits() == value.to_f64().to_bits(), "{a:?} {op} {b:?}");
+                    }
+                    None => assert!(overflow, "{a:?} {op} {b:?}: overflow not flagged"),
+                }
+            }
+        }
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let v = (seed as i64) >> (seed >> 58).min(62);
+            if seed & 1 == 0 { v } else { -v }
+        };
+        let edges = [0_i64, 1, -1, i64::from(i32::MAX), i64::from(i32::MIN), i64::MAX, i64::MIN, 1 << 31];
+        for &a in &edges {
+            for &b in &edges {
+                agree(I16F16::from_bits(a as i32), I16F16::from_bits(b as i32));
+                agree(fixed::types::I32F32::from_bits(a), fixed::types::I32F32::from_bits(b));
+            }
+        }
+        for _ in 0..100_000 {
+            let (a, b) = (next(), next());
+            agree(I16F16::from_bits(a as i32), I16F16::from_bits(b as i32));
+            agree(I8F24::from_bits(a as i32), I8F24::from_bits(b as i32));
+            agree(fixed::types::I32F32::from_bits(a), fixed::types::I32F32::from_bits(b));
+            agree(fixed::types::I64F0::from_bits(a), fixed::types::I64F0::from_bits(b));
+            agree(f64::from_bits(a as u64), f64::from_bits(b as u64));
+            agree(f32::from_bits(a as u32), f32::from_bits(b as u32));
+        }
     }
 
     #[test]

@@ -154,12 +154,14 @@ impl<S: Scalar> GridSprings<S> {
         if width == 0 {
             return Ok(());
         }
-        // Floats, when overwriting: the inner rows as one flat span, one long loop that the
-        // compiler vectorises (many short row loops spend much of their time in remainders).
-        // Its left and right neighbours run across the row ends, so the two end nodes of every
-        // inner row are recomputed below. Fixed point keeps to rows: a wrong end value there
-        // could report an overflow that does not exist.
-        let bulk = ASSIGN && !S::IS_FIXED && self.rows >= 3 && self.cols >= 2;
+        // When overwriting: the inner rows as one flat span, one long loop that the compiler
+        // vectorises (many short row loops spend much of their time in remainders). Its left and
+        // right neighbours run across the row ends, so the two end nodes of every inner row are
+        // recomputed below. The span carries overflow flags instead of returning early (so that
+        // fixed point vectorises too); a flag, which a wrong end value can also raise, sends the
+        // whole grid through the row loop, whose checked operations find the exact error (or
+        // none). Results do not depend on the path: the operations are the same.
+        let mut bulk = ASSIGN && self.rows >= 3 && self.cols >= 2;
         if bulk {
             let n = (self.rows - 2) * width;
             let span = |s, from: usize| slice(s, from..from + n);
@@ -167,12 +169,14 @@ impl<S: Scalar> GridSprings<S> {
             let ((vc, vl), (vn, vu)) = ((span(v, width), span(v, width - D)), (span(v, width + D), span(v, 0)));
             let (xd, vd) = (span(x, 2 * width), span(v, 2 * width));
             let o = out.get_mut(width..width + n);
-            if let (Some(o), Some(x), Some(xl), Some(xn), Some(xu), Some(xd)) = (o, xc, xl, xn, xu, xd)
+            bulk = if let (Some(o), Some(x), Some(xl), Some(xn), Some(xu), Some(xd)) = (o, xc, xl, xn, xu, xd)
                 && let (Some(v), Some(vl), Some(vn), Some(vu), Some(vd)) = (vc, vl, vn, vu, vd)
             {
                 let row = Row { kx, bv, x, v, xu, vu, xd, vd, first: self.offset + self.cols };
-                row.nodes::<D, ASSIGN>(o, 0, n, (xl, vl), (xn, vn))?;
-            }
+                !row.span_overflows(o, (xl, vl), (xn, vn))
+            } else {
+                false
+            };
         }
         let rows = x.chunks_exact(width).zip(v.chunks_exact(width));
         for (i, (out_row, (xr, vr))) in out.chunks_exact_mut(width).zip(rows).enumerate() {
@@ -296,6 +300,36 @@ impl<S: Scalar> Row<'_, S> {
         }
         Ok(())
     }
+}
+
+impl<S: Scalar> Row<'_, S> {
+    /// The stencil, overwriting, on all flat components of the row, with overflow flags
+    /// instead of early returns; `true` if any operation overflowed.
+    #[inline(always)]
+    fn span_overflows(&self, out: &mut [S], (xl, vl): (&[S], &[S]), (xn, vn): (&[S], &[S])) -> bool {
+        let positions = self.x.iter().zip(xl).zip(xn).zip(self.xu).zip(self.xd);
+        let velocities = self.v.iter().zip(vl).zip(vn).zip(self.vu).zip(self.vd);
+        let mut overflow = false;
+        for (o, (p, q)) in out.iter_mut().zip(positions.zip(velocities)) {
+            let ((dx, a), (dv, b)) = (flagged_differences(p), flagged_differences(q));
+            let ((tx, c), (tv, d)) = (self.kx.overflowing_mul(dx), self.bv.overflowing_mul(dv));
+            let (t, e) = tx.overflowing_add(tv);
+            let (r, f) = S::ZERO.overflowing_sub(t);
+            overflow |= a | b | c | d | e | f;
+            *o = r;
+        }
+        overflow
+    }
+}
+
+/// [`differences`] with an overflow flag.
+#[inline(always)]
+fn flagged_differences<S: Scalar>(((((&c, &l), &r), &u), &d): Stencil<'_, S>) -> (S, bool) {
+    let ((cl, a), (cr, b)) = (c.overflowing_sub(l), c.overflowing_sub(r));
+    let ((cu, e), (cd, f)) = (c.overflowing_sub(u), c.overflowing_sub(d));
+    let ((h, g), (w, i)) = (cl.overflowing_add(cr), cu.overflowing_add(cd));
+    let (sum, j) = h.overflowing_add(w);
+    (sum, a | b | e | f | g | i | j)
 }
 
 /// One component of a node and of its left, right, up and down neighbours, as the zipped

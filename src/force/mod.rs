@@ -137,6 +137,7 @@ pub trait Force<S: Scalar, const D: usize> {
     /// assert_eq!(f, [[0.0, -19.5]]);
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
+    #[inline(always)]
     fn assign(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
         force.fill([S::ZERO; D]);
         self.accumulate(state, force)
@@ -273,6 +274,7 @@ macro_rules! delegate_force {
         fn accumulate(&$self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
             $inner.accumulate(state, force)
         }
+        #[inline(always)]
         fn assign(&$self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
             $inner.assign(state, force)
         }
