@@ -194,6 +194,38 @@ fn fixed_point_overflow_is_reported_and_the_state_kept() {
     assert_eq!(sys.positions(), &before[..]);
 }
 
+/// Fixed point on a grid whose inner-row span sees a false overflow: the span's neighbours run
+/// across the row ends, and there the far columns (+-20000) differ by more than Q16.16 holds.
+/// The checked row loop then takes over and gives the true force, bit for bit; a true overflow
+/// in an inner row is reported for the same particle by `assign` and by `accumulate`.
+#[test]
+fn fixed_point_span_false_alarm_and_true_overflow() {
+    let q = |x: f64| I16F16::from_num(x);
+    let (rows, cols) = (4, 3);
+    let column = [20000.0, 0.0, -20000.0];
+    let x: Vec<[I16F16; 1]> = (0..rows * cols).map(|p| [q(column[p % cols] + p as f64 * 0.25)]).collect();
+    let v = vec![[q(0.5)]; x.len()];
+    let m = vec![I16F16::ONE; x.len()];
+    let grid = GridSprings::new(rows, cols, I16F16::ONE).unwrap().with_damping(q(0.25)).unwrap();
+    let state = State { position: &x, velocity: &v, mass: &m };
+    let mut zeroed = vec![[I16F16::ZERO]; x.len()];
+    grid.accumulate(&state, &mut zeroed).unwrap();
+    let mut assigned = vec![[I16F16::MAX]; x.len()];
+    grid.assign(&state, &mut assigned).unwrap();
+    assert_eq!(assigned, zeroed);
+    // A true overflow at inner node (2, 1): 30000 - (-5000) does not fit.
+    let mut x = x;
+    x[2 * cols + 1] = [q(30000.0)];
+    x[2 * cols] = [q(-5000.0)];
+    x[2 * cols + 2] = [q(-5000.0)];
+    let state = State { position: &x, velocity: &v, mass: &m };
+    let mut zeroed = vec![[I16F16::ZERO]; x.len()];
+    let want = grid.accumulate(&state, &mut zeroed);
+    assert!(matches!(want, Err(StepError::Overflow { particle: Some(_) })), "{want:?}");
+    let mut assigned = vec![[I16F16::ZERO]; x.len()];
+    assert_eq!(grid.assign(&state, &mut assigned), want);
+}
+
 #[test]
 fn grid_lattice_steps_like_the_spring_list() {
     // The seed lattice, 21 x 21, 300 Forward Euler and 300 symplectic Euler steps.
