@@ -295,18 +295,29 @@ macro_rules! impl_fixed {
             fn checked_mul(self, rhs: Self) -> Option<Self> {
                 $mul(self.to_bits(), rhs.to_bits(), Self::FRAC_NBITS).map(Self::from_bits)
             }
+            // Thumb tests the overflow flag of the add itself (the intrinsic); elsewhere a sign
+            // test on the wrapped result, which vectorises (the intrinsic does not). Measured:
+            // fewer Cortex-M instructions, and the host's vector loops.
             #[inline(always)]
             fn overflowing_add(self, rhs: Self) -> (Self, bool) {
-                // Overflow exactly when both operands differ in sign from the wrapped sum.
                 let (a, b) = (self.to_bits(), rhs.to_bits());
+                if cfg!(target_arch = "arm") {
+                    let (r, overflow) = a.overflowing_add(b);
+                    return (Self::from_bits(r), overflow);
+                }
+                // Overflow exactly when both operands differ in sign from the wrapped sum.
                 let r = a.wrapping_add(b);
                 (Self::from_bits(r), (a ^ r) & (b ^ r) < 0)
             }
             #[inline(always)]
             fn overflowing_sub(self, rhs: Self) -> (Self, bool) {
+                let (a, b) = (self.to_bits(), rhs.to_bits());
+                if cfg!(target_arch = "arm") {
+                    let (r, overflow) = a.overflowing_sub(b);
+                    return (Self::from_bits(r), overflow);
+                }
                 // Overflow exactly when the operands differ in sign and the result's sign is not
                 // the minuend's.
-                let (a, b) = (self.to_bits(), rhs.to_bits());
                 let r = a.wrapping_sub(b);
                 (Self::from_bits(r), (a ^ b) & (a ^ r) < 0)
             }

@@ -51,6 +51,21 @@ pub(crate) fn add_scaled<S: Scalar, const D: usize>(a: [S; D], s: S, b: [S; D]) 
     Some(out)
 }
 
+/// `a + s * b` with an overflow flag instead of an `Option` ([`Scalar::overflowing_add`]):
+/// `(value, false)` exactly when [`add_scaled`] gives `Some(value)`; no branch.
+#[inline(always)]
+pub(crate) fn add_scaled_flagged<S: Scalar, const D: usize>(a: [S; D], s: S, b: [S; D]) -> ([S; D], bool) {
+    let mut out = a;
+    let mut overflow = false;
+    for (o, b) in out.iter_mut().zip(b) {
+        let (p, m) = s.overflowing_mul(b);
+        let (r, n) = o.overflowing_add(p);
+        overflow |= m | n;
+        *o = r;
+    }
+    (out, overflow)
+}
+
 /// `a . b`, summed in index order.
 #[inline(always)]
 pub(crate) fn dot<S: Scalar, const D: usize>(a: [S; D], b: [S; D]) -> Option<S> {
