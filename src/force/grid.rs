@@ -25,7 +25,13 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 /// terms in another order; the two agree to rounding). A missing neighbour (on the grid's
 /// edge) contributes `x_c - x_c`, exactly zero for finite states. In fixed point every
 /// difference and sum is checked and an overflow is reported for the node where it happens.
-/// The loops are written so the compiler vectorises them for floats (no bounds checks in them).
+///
+/// The loops are written so that the compiler vectorises them (no bounds checks, no branches).
+/// [`assign`](Force::assign), which the integrators call, runs the inner rows as one flat span
+/// with overflow flags and then recomputes the two end nodes of each inner row; on a flag it
+/// recomputes the whole grid row by row with checked operations (a flag can also come from the
+/// span's neighbours across row ends, which are no springs). Both paths perform the same
+/// operations on the same values, so the result does not depend on which one ran.
 ///
 /// # Examples
 ///
@@ -154,52 +160,23 @@ impl<S: Scalar> GridSprings<S> {
         if width == 0 {
             return Ok(());
         }
-        // When overwriting: the inner rows as one flat span, one long loop that the compiler
-        // vectorises (many short row loops spend much of their time in remainders). Its left and
-        // right neighbours run across the row ends, so the two end nodes of every inner row are
-        // recomputed below. The span carries overflow flags instead of returning early (so that
-        // fixed point vectorises too); a flag, which a wrong end value can also raise, sends the
-        // whole grid through the row loop, whose checked operations find the exact error (or
-        // none). Results do not depend on the path: the operations are the same.
-        let mut bulk = ASSIGN && self.rows >= 3 && self.cols >= 2;
-        if bulk {
-            let n = (self.rows - 2) * width;
-            let span = |s, from: usize| slice(s, from..from + n);
-            let ((xc, xl), (xn, xu)) = ((span(x, width), span(x, width - D)), (span(x, width + D), span(x, 0)));
-            let ((vc, vl), (vn, vu)) = ((span(v, width), span(v, width - D)), (span(v, width + D), span(v, 0)));
-            let (xd, vd) = (span(x, 2 * width), span(v, 2 * width));
-            let o = out.get_mut(width..width + n);
-            bulk = if let (Some(o), Some(x), Some(xl), Some(xn), Some(xu), Some(xd)) = (o, xc, xl, xn, xu, xd)
-                && let (Some(v), Some(vl), Some(vn), Some(vu), Some(vd)) = (vc, vl, vn, vu, vd)
-            {
-                let row = Row { kx, bv, x, v, xu, vu, xd, vd, first: self.offset + self.cols };
-                !row.span_overflows(o, (xl, vl), (xn, vn))
-            } else {
-                false
-            };
+        // When overwriting (the integrators' path): with overflow flags, no early exits, so
+        // that the loops vectorise in fixed point too. On a flag, which the span's neighbours
+        // across row ends can also raise, the checked row loop below computes the grid again
+        // and finds the exact error (or none). Both perform the same operations on the same
+        // values, so the result does not depend on the path.
+        if ASSIGN && self.cols >= 2 && !self.flagged_overflows::<D>(kx, bv, x, v, out) {
+            return Ok(());
         }
         let rows = x.chunks_exact(width).zip(v.chunks_exact(width));
         for (i, (out_row, (xr, vr))) in out.chunks_exact_mut(width).zip(rows).enumerate() {
-            // A missing neighbour row is the row itself: its differences are zero.
-            let up = i.checked_sub(1).map(|u| u * width..i * width);
-            let down = Some((i + 1) * width..(i + 2) * width);
-            let neighbour = |s, r: Option<core::ops::Range<usize>>, own| r.and_then(|r| slice(s, r)).unwrap_or(own);
-            let (xu, vu) = (neighbour(x, up.clone(), xr), neighbour(v, up, vr));
-            let (xd, vd) = (neighbour(x, down.clone(), xr), neighbour(v, down, vr));
-            let row = Row { kx, bv, x: xr, v: vr, xu, vu, xd, vd, first: self.offset + i * self.cols };
+            let row = self.row(kx, bv, x, v, i, (xr, vr));
             if self.cols == 1 {
                 row.nodes::<D, ASSIGN>(out_row, 0, D, (xr, vr), (xr, vr))?;
                 continue;
             }
-            let last = width - D;
-            let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
-            if bulk && i > 0 && i + 1 < self.rows {
-                row.nodes::<D, ASSIGN>(out_row, 0, D, (xr, vr), from(D))?;
-                row.nodes::<D, ASSIGN>(out_row, last, D, from(last - D), from(last))?;
-                continue;
-            }
-            // Inner rows: one loop over the whole row, whose left and right neighbour slices
-            // run across the row ends; there, the node itself replaces the missing neighbour.
+            // One loop over the whole row, whose left and right neighbour slices run across
+            // the row ends; there, the node itself replaces the missing neighbour.
             let start = i * width;
             let shifted = |s| {
                 start.checked_sub(D).and_then(|l| slice(s, l..l + width)).zip(slice(s, start + D..start + D + width))
@@ -209,11 +186,63 @@ impl<S: Scalar> GridSprings<S> {
                 continue;
             }
             // Column 0 (no left neighbour), the interior columns, the last column (no right).
+            let last = width - D;
+            let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
             row.nodes::<D, ASSIGN>(out_row, 0, D, (xr, vr), from(D))?;
             row.nodes::<D, ASSIGN>(out_row, D, last - D, (xr, vr), from(2 * D))?;
             row.nodes::<D, ASSIGN>(out_row, last, D, from(last - D), from(last))?;
         }
         Ok(())
+    }
+
+    /// Row `i` (flat components `xr`, `vr`) with its neighbour rows; a missing neighbour row
+    /// is the row itself, whose differences are zero.
+    fn row<'a>(&self, kx: S, bv: S, x: &'a [S], v: &'a [S], i: usize, (xr, vr): (&'a [S], &'a [S])) -> Row<'a, S> {
+        let width = xr.len();
+        let up = i.checked_sub(1).map(|u| u * width..i * width);
+        let down = Some((i + 1) * width..(i + 2) * width);
+        let neighbour = |s, r: Option<core::ops::Range<usize>>, own| r.and_then(|r| slice(s, r)).unwrap_or(own);
+        let (xu, vu) = (neighbour(x, up.clone(), xr), neighbour(v, up, vr));
+        let (xd, vd) = (neighbour(x, down.clone(), xr), neighbour(v, down, vr));
+        Row { kx, bv, x: xr, v: vr, xu, vu, xd, vd, first: self.offset + i * self.cols }
+    }
+
+    /// The force of the whole grid (`cols >= 2`), overwriting `out`, with overflow flags;
+    /// `true` if any operation overflowed. The inner rows run as one flat span, one long loop
+    /// (many short row loops spend much of their time in remainders); its left and right
+    /// neighbours run across the row ends, so the two end nodes of every inner row are
+    /// computed again afterwards, like those of the first and last rows.
+    fn flagged_overflows<const D: usize>(&self, kx: S, bv: S, x: &[S], v: &[S], out: &mut [S]) -> bool {
+        let width = self.cols * D;
+        let inner = self.rows.saturating_sub(2) * width;
+        let mut overflow = false;
+        if inner > 0 {
+            let span = |s, from: usize| slice(s, from..from + inner);
+            let ((xc, xl), (xn, xu)) = ((span(x, width), span(x, width - D)), (span(x, width + D), span(x, 0)));
+            let ((vc, vl), (vn, vu)) = ((span(v, width), span(v, width - D)), (span(v, width + D), span(v, 0)));
+            let (xd, vd) = (span(x, 2 * width), span(v, 2 * width));
+            let o = out.get_mut(width..width + inner);
+            if let (Some(o), Some(x), Some(xl), Some(xn), Some(xu), Some(xd)) = (o, xc, xl, xn, xu, xd)
+                && let (Some(v), Some(vl), Some(vn), Some(vu), Some(vd)) = (vc, vl, vn, vu, vd)
+            {
+                let row = Row { kx, bv, x, v, xu, vu, xd, vd, first: self.offset + self.cols };
+                overflow |= row.flagged(o, 0, inner, (xl, vl), (xn, vn));
+            } else {
+                return true;
+            }
+        }
+        let rows = x.chunks_exact(width).zip(v.chunks_exact(width));
+        for (i, (out_row, (xr, vr))) in out.chunks_exact_mut(width).zip(rows).enumerate() {
+            let row = self.row(kx, bv, x, v, i, (xr, vr));
+            let last = width - D;
+            let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
+            overflow |= row.flagged(out_row, 0, D, (xr, vr), from(D));
+            if i == 0 || i + 1 == self.rows {
+                overflow |= row.flagged(out_row, D, last - D, (xr, vr), from(2 * D));
+            }
+            overflow |= row.flagged(out_row, last, D, from(last - D), from(last));
+        }
+        overflow
     }
 }
 
@@ -303,12 +332,17 @@ impl<S: Scalar> Row<'_, S> {
 }
 
 impl<S: Scalar> Row<'_, S> {
-    /// The stencil, overwriting, on all flat components of the row, with overflow flags
-    /// instead of early returns; `true` if any operation overflowed.
+    /// The stencil, overwriting, on `len` flat components of the row from `start` (the
+    /// neighbour slices as for [`nodes`](Self::nodes)), with overflow flags instead of early
+    /// returns; `true` if any operation overflowed.
     #[inline(always)]
-    fn span_overflows(&self, out: &mut [S], (xl, vl): (&[S], &[S]), (xn, vn): (&[S], &[S])) -> bool {
-        let positions = self.x.iter().zip(xl).zip(xn).zip(self.xu).zip(self.xd);
-        let velocities = self.v.iter().zip(vl).zip(vn).zip(self.vu).zip(self.vd);
+    fn flagged(&self, out: &mut [S], start: usize, len: usize, (xl, vl): (&[S], &[S]), (xn, vn): (&[S], &[S])) -> bool {
+        let end = start + len;
+        let own = |s| part(s, start..end);
+        let head = |s| part(s, 0..len);
+        let out = out.get_mut(start..end).unwrap_or(&mut []);
+        let positions = own(self.x).iter().zip(head(xl)).zip(head(xn)).zip(own(self.xu)).zip(own(self.xd));
+        let velocities = own(self.v).iter().zip(head(vl)).zip(head(vn)).zip(own(self.vu)).zip(own(self.vd));
         let mut overflow = false;
         for (o, (p, q)) in out.iter_mut().zip(positions.zip(velocities)) {
             let ((dx, a), (dv, b)) = (flagged_differences(p), flagged_differences(q));
