@@ -75,9 +75,11 @@ pub enum Derivative {
 
 /// Something that pushes particles: springs, gravity, drag, or your own.
 ///
-/// Only [`accumulate`](Self::accumulate) is required. The other methods serve energy
-/// diagnostics, the implicit integrators (force-Jacobian products) and the stability advisor;
-/// their defaults describe a force with no potential, no Jacobian and no stiffness.
+/// Only [`accumulate`](Self::accumulate) is required. [`assign`](Self::assign) is the same
+/// force written over the buffer (override it only to save the default's zeroing pass). The
+/// other methods serve energy diagnostics, the implicit integrators (force-Jacobian products)
+/// and the stability advisor; their defaults describe a force with no potential, no Jacobian
+/// and no stiffness.
 ///
 /// Implementations must not panic: use `get`/`get_mut` rather than indexing, and checked
 /// [`Scalar`] arithmetic, returning [`StepError::Overflow`] when it fails.
