@@ -270,7 +270,27 @@ struct Row<'a, S> {
     first: usize,
 }
 
-impl<S: Scalar> Row<'_, S> {
+impl<'a, S: Scalar> Row<'a, S> {
+    /// The stencil values of `len` flat components of the row from `start`, positions and
+    /// velocities: each component with its left, right, up and down neighbour. `xl`/`vl` and
+    /// `xn`/`vn` start at the left and right neighbours of component `start`.
+    #[inline(always)]
+    fn window(
+        &self,
+        start: usize,
+        len: usize,
+        (xl, vl): (&'a [S], &'a [S]),
+        (xn, vn): (&'a [S], &'a [S]),
+    ) -> (impl Iterator<Item = Stencil<'a, S>>, impl Iterator<Item = Stencil<'a, S>>) {
+        let own = |s| part(s, start..start + len);
+        let head = |s| part(s, 0..len);
+        let zip = |[c, l, r, u, d]: [&'a [S]; 5]| c.iter().zip(l).zip(r).zip(u).zip(d);
+        (
+            zip([own(self.x), head(xl), head(xn), own(self.xu), own(self.xd)]),
+            zip([own(self.v), head(vl), head(vn), own(self.vu), own(self.vd)]),
+        )
+    }
+
     /// `o - (kx dx + bv dv)` (`0 - ...` with `ASSIGN`), the one update of both row loops;
     /// `None` on overflow.
     #[inline(always)]
@@ -290,12 +310,8 @@ impl<S: Scalar> Row<'_, S> {
         (xl, vl): (&[S], &[S]),
         (xn, vn): (&[S], &[S]),
     ) -> Result<(), StepError> {
-        let end = start + len;
-        let own = |s| part(s, start..end);
-        let head = |s| part(s, 0..len);
-        let out = out.get_mut(start..end).unwrap_or(&mut []);
-        let positions = own(self.x).iter().zip(head(xl)).zip(head(xn)).zip(own(self.xu)).zip(own(self.xd));
-        let velocities = own(self.v).iter().zip(head(vl)).zip(head(vn)).zip(own(self.vu)).zip(own(self.vd));
+        let out = out.get_mut(start..start + len).unwrap_or(&mut []);
+        let (positions, velocities) = self.window(start, len, (xl, vl), (xn, vn));
         for (k, (o, (p, q))) in out.iter_mut().zip(positions.zip(velocities)).enumerate() {
             *o = self
                 .update::<ASSIGN>(*o, differences(p), differences(q))
@@ -317,8 +333,7 @@ impl<S: Scalar> Row<'_, S> {
         (xn, vn): (&[S], &[S]),
     ) -> Result<(), StepError> {
         let last = out.len().saturating_sub(D);
-        let positions = self.x.iter().zip(xl).zip(xn).zip(self.xu).zip(self.xd);
-        let velocities = self.v.iter().zip(vl).zip(vn).zip(self.vu).zip(self.vd);
+        let (positions, velocities) = self.window(0, out.len(), (xl, vl), (xn, vn));
         for (k, (o, (p, q))) in out.iter_mut().zip(positions.zip(velocities)).enumerate() {
             let ends = |((((&c, &l), &r), &u), &d): Stencil<'_, S>| {
                 let l = if k < D { c } else { l };
@@ -337,12 +352,8 @@ impl<S: Scalar> Row<'_, S> {
     /// returns; `true` if any operation overflowed.
     #[inline(always)]
     fn flagged(&self, out: &mut [S], start: usize, len: usize, (xl, vl): (&[S], &[S]), (xn, vn): (&[S], &[S])) -> bool {
-        let end = start + len;
-        let own = |s| part(s, start..end);
-        let head = |s| part(s, 0..len);
-        let out = out.get_mut(start..end).unwrap_or(&mut []);
-        let positions = own(self.x).iter().zip(head(xl)).zip(head(xn)).zip(own(self.xu)).zip(own(self.xd));
-        let velocities = own(self.v).iter().zip(head(vl)).zip(head(vn)).zip(own(self.vu)).zip(own(self.vd));
+        let out = out.get_mut(start..start + len).unwrap_or(&mut []);
+        let (positions, velocities) = self.window(start, len, (xl, vl), (xn, vn));
         let mut overflow = false;
         for (o, (p, q)) in out.iter_mut().zip(positions.zip(velocities)) {
             let ((dx, a), (dv, b)) = (flagged_differences(p), flagged_differences(q));
