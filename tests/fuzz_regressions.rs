@@ -10,7 +10,7 @@ mod step;
 use fixed::types::{I8F24, I16F16};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
-use step::{differential, energy, run, steps};
+use step::{differential, energy, grid_steps, run, steps};
 
 fn replay(target: &str, data: &[u8]) {
     match target {
@@ -21,6 +21,9 @@ fn replay(target: &str, data: &[u8]) {
                 |u| if u.arbitrary()? { by_dimension!(u, steps::<I16F16>) } else { by_dimension!(u, steps::<I8F24>) },
             )
         }
+        "step_grid" => run(data, |u| {
+            if u.arbitrary()? { by_dimension!(u, grid_steps::<I16F16>) } else { by_dimension!(u, grid_steps::<f32>) }
+        }),
         "energy" => run(data, |u| match u.int_in_range(1..=3u8)? {
             1 => energy::<1>(u),
             2 => energy::<2>(u),
@@ -65,6 +68,11 @@ proptest! {
     #[test]
     fn step_fixed_invariants(data in prop::collection::vec(any::<u8>(), 0..1024)) {
         replay("step_fixed", &data);
+    }
+
+    #[test]
+    fn step_grid_invariants(data in prop::collection::vec(any::<u8>(), 0..2048)) {
+        replay("step_grid", &data);
     }
 
     #[test]

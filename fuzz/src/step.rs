@@ -4,8 +4,8 @@
 
 use arbitrary::{Result, Unstructured};
 use mote::{
-    AnchorSpring, BackwardEuler, Drag, DynSystem, ForwardEuler, Gravity, Heun, ImplicitMidpoint, Midpoint, Particle,
-    Rk4, Scalar, SolverSettings, Spring, StepError, SymplecticEuler, VelocityVerlet,
+    AnchorSpring, BackwardEuler, Drag, DynSystem, Force, ForwardEuler, Gravity, GridSprings, Heun, ImplicitMidpoint,
+    Midpoint, Particle, Rk4, Scalar, SolverSettings, Spring, StepError, SymplecticEuler, VelocityVerlet,
 };
 
 /// The force set of every harness.
@@ -35,8 +35,11 @@ fn vector<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result<[S; D]>
     Ok(out)
 }
 
+/// The system of the `step_grid` harness: a lattice of `GridSprings` among other particles.
+pub type GridSys<S, const D: usize> = DynSystem<S, (GridSprings<S>, Gravity<S, D>, Drag<S>), D>;
+
 /// Bitwise snapshot of the state.
-pub fn bits<S: Scalar, const D: usize>(sys: &Sys<S, D>) -> Vec<u64> {
+pub fn bits<S: Scalar, F: Force<S, D>, const D: usize>(sys: &DynSystem<S, F, D>) -> Vec<u64> {
     sys.positions().iter().chain(sys.velocities()).flatten().map(|c| c.to_f64().to_bits()).collect()
 }
 
@@ -45,8 +48,8 @@ pub fn bits<S: Scalar, const D: usize>(sys: &Sys<S, D>) -> Vec<u64> {
 /// # Errors
 ///
 /// The step's error.
-pub fn step_with<S: Scalar, const D: usize>(
-    sys: &mut Sys<S, D>,
+pub fn step_with<S: Scalar, F: Force<S, D>, const D: usize>(
+    sys: &mut DynSystem<S, F, D>,
     which: u8,
     dt: S,
     settings: SolverSettings<S>,
@@ -106,6 +109,41 @@ pub fn arbitrary_system<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> 
 /// (rarely) the stability advisor.
 pub fn steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result<()> {
     let Some(mut sys) = arbitrary_system::<S, D>(u)? else { return Ok(()) };
+    drive(u, &mut sys)
+}
+
+/// The `step_grid` invariants, those of [`steps`], on a `GridSprings` lattice (1 to 7 x 1 to 7
+/// nodes at an offset of 0 to 3, up to 2 particles after it) with arbitrary states, masses,
+/// stiffness and damping, plus gravity and drag: the grid's flagged fast path, its checked
+/// fallback and the integrators' use of `Force::assign`.
+pub fn grid_steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result<()> {
+    let (rows, cols) = (u.int_in_range(1..=7usize)?, u.int_in_range(1..=7usize)?);
+    let offset = u.int_in_range(0..=3usize)?;
+    let n = offset + rows * cols + u.int_in_range(0..=2usize)?;
+    let mut particles = Vec::with_capacity(n);
+    for _ in 0..n {
+        let (x, v) = (vector::<S, D>(u)?, vector::<S, D>(u)?);
+        let p = if u.ratio(1, 5)? { Particle::pinned(x, v) } else { Particle::free(x, v, value(u)?) };
+        particles.push(p.unwrap_or(Particle::pinned([S::ZERO; D], [S::ZERO; D]).expect("zero state is valid")));
+    }
+    let (k, b) = (value(u)?, value(u)?);
+    let grid = GridSprings::new(rows, cols, k).and_then(|g| g.with_damping(b));
+    let Ok(grid) = grid else { return Ok(()) };
+    let gravity = Gravity::new(vector(u)?).unwrap_or(Gravity::new([S::ZERO; D]).expect("zero gravity is valid"));
+    let drag = Drag::new(value(u)?).unwrap_or(Drag::new(S::ZERO).expect("zero drag is valid"));
+    let mut sys: GridSys<S, D> = match DynSystem::new(&particles, (grid.with_offset(offset), gravity, drag)) {
+        Ok(sys) => sys,
+        Err(e @ mote::ConfigError::ParticleOutOfRange { .. }) => panic!("the grid fits the particles: {e}"),
+        Err(_) => return Ok(()), // e.g. a mass whose inverse does not fit: a typed error
+    };
+    drive(u, &mut sys)
+}
+
+/// Steps `sys` with arbitrary integrators and time steps, checking the [`steps`] invariants.
+fn drive<S: Scalar, F: Force<S, D>, const D: usize>(
+    u: &mut Unstructured<'_>,
+    sys: &mut DynSystem<S, F, D>,
+) -> Result<()> {
     let settings = SolverSettings {
         newton_iterations: u.int_in_range(0..=30)?,
         cg_iterations: u.int_in_range(0..=60)?,
@@ -115,14 +153,14 @@ pub fn steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result<()> 
     for _ in 0..u.int_in_range(1..=64)? {
         let dt: S = value(u)?;
         let which: u8 = u.arbitrary()?;
-        let before = bits(&sys);
-        match step_with(&mut sys, which, dt, settings) {
+        let before = bits(sys);
+        match step_with(sys, which, dt, settings) {
             Ok(()) => assert!(
                 sys.positions().iter().chain(sys.velocities()).flatten().all(|c| c.is_finite()),
                 "non-finite state after Ok"
             ),
             Err(e) => {
-                assert_eq!(before, bits(&sys), "state changed by a failed step: {e:?}");
+                assert_eq!(before, bits(sys), "state changed by a failed step: {e:?}");
                 match e {
                     StepError::InvalidTimeStep | StepError::Overflow { .. } | StepError::NotConverged { .. } => {}
                     StepError::NonFinite { particle } => {
