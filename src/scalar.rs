@@ -85,6 +85,26 @@ pub trait Scalar:
     fn checked_sqrt(self) -> Option<Self>;
     /// `false` for infinities and NaN; always `true` for fixed-point.
     fn is_finite(self) -> bool;
+
+    /// The value's exponent field as an integer key: a set of values is finite exactly when
+    /// the largest key is below [`NON_FINITE_KEY`](Self::NON_FINITE_KEY). A maximum is a
+    /// branch-free reduction that vectorises well (two integer operations a value). Default:
+    /// 0 for finite values, 1 otherwise (fixed point: always 0).
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use mote::Scalar;
+    /// let key = [1.0_f32, -3e38, 5e-45].iter().map(|v| v.finiteness_key()).max().unwrap();
+    /// assert!(key < f32::NON_FINITE_KEY);
+    /// assert_eq!(f32::NAN.finiteness_key(), f32::NON_FINITE_KEY);
+    /// ```
+    #[inline(always)]
+    fn finiteness_key(self) -> u32 {
+        u32::from(!self.is_finite())
+    }
+    /// The smallest [`finiteness_key`](Self::finiteness_key) of a non-finite value.
+    const NON_FINITE_KEY: u32 = 1;
     /// Converts from `f64`, rounding to nearest; `None` if `value` is NaN, infinite, or out of
     /// the type's range (never panics, unlike `fixed`'s `from_num`). `f32` returns `None` when
     /// the rounded value overflows to infinity.
@@ -202,6 +222,17 @@ macro_rules! impl_float {
                 // comparison is a soft-float library call.
                 const EXPONENT: $bits = (<$bits>::MAX >> 1) & !((1 << (<$t>::MANTISSA_DIGITS - 1)) - 1);
                 self.to_bits() & EXPONENT != EXPONENT
+            }
+            // The exponent field in the top 32 bits of the representation (the whole word of
+            // an f32, the high word of an f64).
+            const NON_FINITE_KEY: u32 = {
+                const EXPONENT: $bits = (<$bits>::MAX >> 1) & !((1 << (<$t>::MANTISSA_DIGITS - 1)) - 1);
+                (EXPONENT >> (<$bits>::BITS - 32)) as u32
+            };
+            #[inline(always)]
+            #[allow(clippy::cast_possible_truncation)]
+            fn finiteness_key(self) -> u32 {
+                (self.to_bits() >> (<$bits>::BITS - 32)) as u32 & Self::NON_FINITE_KEY
             }
             #[inline]
             #[allow(clippy::cast_possible_truncation)]
@@ -388,6 +419,32 @@ mod tests {
         }
         for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             assert!(!Scalar::is_finite(x), "{x}");
+        }
+    }
+
+    /// The finiteness key tells finite from non-finite exactly: every special value and
+    /// random bit patterns (fixed seed) of both float widths, and fixed point.
+    #[test]
+    fn finiteness_key_matches_is_finite() {
+        fn agree<S: Scalar + core::fmt::Debug>(x: S) {
+            assert_eq!(x.finiteness_key() < S::NON_FINITE_KEY, Scalar::is_finite(x), "{x:?}");
+        }
+        for x in [0.0_f32, -0.0, 1e-45, f32::MAX, f32::MIN, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -f32::NAN] {
+            agree(x);
+        }
+        for x in [0.0_f64, 5e-324, f64::MAX, f64::MIN, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            agree(x);
+        }
+        agree(I16F16::MAX);
+        agree(I16F16::MIN);
+        let mut seed = 0x1234_5678_9abc_def1_u64;
+        for _ in 0..100_000 {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            agree(f64::from_bits(seed));
+            agree(f32::from_bits(seed as u32));
+            agree(f32::from_bits((seed >> 32) as u32 | 0x7f80_0000)); // all-ones exponents
         }
     }
 

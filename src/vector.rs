@@ -88,3 +88,10 @@ pub(crate) fn is_finite<S: Scalar, const D: usize>(a: &[S; D]) -> bool {
 pub(crate) fn all_finite<S: Scalar>(values: &[S]) -> bool {
     values.iter().fold(true, |ok, v| ok & v.is_finite())
 }
+
+/// The largest [`Scalar::finiteness_key`] of `values` (0 for none): the same test as
+/// [`all_finite`] as a maximum, which vectorises with fewer instructions on x86-64.
+#[inline(always)]
+pub(crate) fn finiteness_key<S: Scalar>(values: &[S]) -> u32 {
+    values.iter().fold(0, |key, v| key.max(v.finiteness_key()))
+}

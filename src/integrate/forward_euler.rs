@@ -1,7 +1,7 @@
 //! Forward (explicit) Euler, the left-rectangle rule.
 
 use super::{Integrator, Workspace, buffers, evaluate};
-use crate::vector::{add_scaled, add_scaled_flagged, all_finite, is_finite};
+use crate::vector::{add_scaled, add_scaled_flagged, all_finite, finiteness_key, is_finite};
 use crate::{Force, Scalar, StepError};
 
 /// Forward Euler, exactly as the seed writes it: both updates use the state at step `k`.
@@ -64,7 +64,7 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
 
     // Pass 1: new velocities into `f` (scratch only), new positions computed and every new
     // value checked; the state is not written.
-    let (mut finite, mut overflow) = (true, false);
+    let (mut finite, mut key, mut overflow) = (true, 0, false);
     let state = position.iter().zip(velocity.iter()).zip(inv_mass);
     for (i, (fi, ((x, v), &w))) in f.iter_mut().zip(state).enumerate() {
         let (nv, nx) = if EARLY_EXIT {
@@ -78,13 +78,17 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
             overflow |= a | b | c;
             (nv, nx)
         };
-        finite &= all_finite(&nv) & all_finite(&nx);
+        if EARLY_EXIT {
+            finite &= all_finite(&nv) & all_finite(&nx);
+        } else {
+            key = key.max(finiteness_key(&nv)).max(finiteness_key(&nx));
+        }
         *fi = nv;
     }
     if overflow {
         return Err(overflow_error::<S, D, F, SYMPLECTIC>(forces, position, velocity, mass, inv_mass, f, dt));
     }
-    if !finite {
+    if !finite || key >= S::NON_FINITE_KEY {
         let particle = first_bad::<S, D, SYMPLECTIC>(f, position, velocity, dt).unwrap_or(0);
         return Err(StepError::NonFinite { particle });
     }
@@ -100,11 +104,15 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
 }
 
 /// Whether pass 1 returns at the first overflow (checked operations) instead of carrying
-/// overflow flags. Flags keep the loop free of branches, which the host's vector units need
-/// (fixed point on x86-64: 189 -> 129 instructions per particle-sub-step on the 41 x 41 grid);
-/// 32-bit Arm (Cortex-M) has no such unit but tests an overflow flag for free, and there the
-/// early exit costs fewer instructions and less stack (`firmware/budgets.sh`). Floats never
-/// overflow: both compile to the same code.
+/// overflow flags, and checks finiteness with a boolean instead of the maximum of
+/// [`Scalar::finiteness_key`]. Flags and the maximum keep the loop free of branches and short
+/// in vector instructions, which the host's vector units need (x86-64, 41 x 41 grid:
+/// Q16.16 189 -> 129 instructions per particle-sub-step with the flags, f32 29.7 -> 28.3 with
+/// the maximum); 32-bit Arm (Cortex-M) has no such unit but tests an overflow flag for free,
+/// and there the early exit and the boolean cost fewer instructions and less stack and code
+/// (`firmware/budgets.sh`: flags cost the M4F 562.6 -> 617 Q16.16 instructions and pushed the
+/// Q16.16 step stacks over budget; the maximum grew the M0 and M3 step code by 200 B and the
+/// M0 f32 stack over budget). Floats never overflow: for them the flags compile to nothing.
 const EARLY_EXIT: bool = cfg!(target_arch = "arm");
 
 /// The overflow error of particle `i`.
