@@ -97,13 +97,15 @@ fn budgets_f32() -> bool {
     if scenarios::lattice_parts(&mut springs, &mut particles).is_err() {
         return false;
     }
-    let Ok(mut sys) = System::<f32, _, { scenarios::NODES }, 3>::with_buffers(&particles, &springs[..]) else { return false };
+    // Borrowed out of the `Result`, not moved (a move copies the system on the stack).
+    let mut built = System::<f32, _, { scenarios::NODES }, 3>::with_buffers(&particles, &springs[..]);
+    let Ok(sys) = &mut built else { return false };
     let mut ok = true;
     let high = stack_high_water(&mut || ok &= sys.step(&mut ForwardEuler, 0.01).is_ok());
     hprintln!("stack lattice-f32-forward-euler-step {}", high);
     bench_begin();
     for _ in 0..BENCH_STEPS {
-        ok &= core::hint::black_box(&mut sys).step(&mut ForwardEuler, 0.01).is_ok();
+        ok &= core::hint::black_box(&mut *sys).step(&mut ForwardEuler, 0.01).is_ok();
     }
     bench_end();
     hprintln!("bench lattice-f32-forward-euler steps {} particles {}", BENCH_STEPS, scenarios::NODES);
@@ -117,14 +119,16 @@ fn budgets_q16() -> bool {
     if scenarios::lattice_parts(&mut springs, &mut particles).is_err() {
         return false;
     }
-    let Ok(mut sys) = System::<I16F16, _, { scenarios::NODES }, 3>::with_buffers(&particles, &springs[..]) else { return false };
+    // Borrowed out of the `Result`, not moved (a move copies the system on the stack).
+    let mut built = System::<I16F16, _, { scenarios::NODES }, 3>::with_buffers(&particles, &springs[..]);
+    let Ok(sys) = &mut built else { return false };
     let dt = I16F16::from_bits(655);
     let mut ok = true;
     let high = stack_high_water(&mut || ok &= sys.step(&mut ForwardEuler, dt).is_ok());
     hprintln!("stack lattice-q16.16-forward-euler-step {}", high);
     bench_q_begin();
     for _ in 0..BENCH_STEPS {
-        ok &= core::hint::black_box(&mut sys).step(&mut ForwardEuler, dt).is_ok();
+        ok &= core::hint::black_box(&mut *sys).step(&mut ForwardEuler, dt).is_ok();
     }
     bench_q_end();
     ok

@@ -113,10 +113,10 @@ pub fn lattice_run<S: RawBits, I: Integrator<S, 3>, const K: usize>(mut integrat
     let (spring, particle) = placeholders::<S>()?;
     let (mut springs, mut particles) = ([spring; SPRINGS], [particle; NODES]);
     lattice_parts(&mut springs, &mut particles)?;
-    let mut sys: System<S, Springs<'_, S>, NODES, 3, K> = match System::with_buffers(&particles, &springs[..]) {
-        Ok(sys) => sys,
-        Err(_) => return Err(StepError::InvalidTimeStep),
-    };
+    // Borrowed out of the `Result`, not moved: a move would copy the whole system on the
+    // stack, which the Cortex-M0 board's 16 KiB cannot spare.
+    let mut built: Result<System<S, Springs<'_, S>, NODES, 3, K>, _> = System::with_buffers(&particles, &springs[..]);
+    let Ok(sys) = &mut built else { return Err(StepError::InvalidTimeStep) };
     for _ in 0..STEPS {
         sys.step(&mut integrator, s(0.01))?;
     }
