@@ -36,6 +36,11 @@ mote="$here/target/native/release/examples/lattice_timing"
 programs=()
 for p in ref soa odeint; do [ -x "$out/cpp-$p" ] && programs+=("cpp-$p"); done
 programs+=(mote-grid mote-list rust-naive)
+# PROGRAMS="cpp-soa mote-grid" runs only those (cpp-soa, the reference, is always kept).
+if [ -n "${PROGRAMS:-}" ]; then
+    keep=(cpp-soa); for p in "${programs[@]}"; do [[ " $PROGRAMS " == *" $p "* && $p != cpp-soa ]] && keep+=("$p"); done
+    programs=("${keep[@]}")
+fi
 
 run() { # program C steps -> "checksum ns_per_particle"
     case "$1" in
@@ -47,7 +52,7 @@ run() { # program C steps -> "checksum ns_per_particle"
 }
 
 status=0
-printf '%-6s %-11s %12s %8s %10s  %s\n' C program ns/p-step "/SoA" checksum "runs (ns/p-step)"
+printf '%-6s %-11s %12s %8s %8s %8s %10s  %s\n' C program ns/p-step "/SoA" min "/SoA" checksum "runs (ns/p-step)"
 for c in "${sizes[@]}"; do
     n=$(( (c + 1) * (c + 1) ))
     steps="${STEPS:-$(( 4000 * 1681 / n ))}"
@@ -62,12 +67,16 @@ for c in "${sizes[@]}"; do
         done
     done
     median() { tr ' ' '\n' | grep . | sort -g | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
+    least() { tr ' ' '\n' | grep . | sort -g | head -n 1; }
     soa=$(echo "${times[cpp-soa]}" | median)
+    soa_min=$(echo "${times[cpp-soa]}" | least)
     for p in "${programs[@]}"; do
         m=$(echo "${times[$p]}" | median)
+        lo=$(echo "${times[$p]}" | least)
         ok=$(awk -v a="${sums[$p]}" -v b="${sums[cpp-soa]}" -v t="$tol" 'BEGIN {d = a - b; if (d < 0) d = -d; s = b < 0 ? -b : b; print (d <= t * s) ? "same" : "DIFFERENT"}')
         [ "$ok" = same ] || status=1
-        printf '%-6s %-11s %12.3f %8.2f %10s  %s\n' "$c" "$p" "$m" "$(awk -v a="$m" -v b="$soa" 'BEGIN {print a / b}')" "$ok" "${times[$p]}"
+        printf '%-6s %-11s %12.3f %8.2f %8.3f %8.2f %10s  %s\n' "$c" "$p" "$m" "$(awk -v a="$m" -v b="$soa" 'BEGIN {print a / b}')" \
+            "$lo" "$(awk -v a="$lo" -v b="$soa_min" 'BEGIN {print a / b}')" "$ok" "${times[$p]}"
     done
     unset times sums
 done

@@ -28,7 +28,7 @@ pub struct DynSystem<S, F, const D: usize> {
     position: Vec<[S; D]>,
     velocity: Vec<[S; D]>,
     mass: Vec<S>,
-    inv_mass: Vec<[S; D]>,
+    inv_mass: Vec<S>,
     forces: F,
     scratch: Vec<[S; D]>,
 }
@@ -44,7 +44,7 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
         let mut inv_mass = Vec::with_capacity(particles.len());
         for (i, p) in particles.iter().enumerate() {
             check_state(&p.position, &p.velocity).map_err(|e| at_index(e, i))?;
-            inv_mass.push([inverse_mass(p.mass, i)?; D]);
+            inv_mass.push(inverse_mass(p.mass, i)?);
         }
         forces.validate(particles.len())?;
         Ok(Self {

@@ -190,8 +190,8 @@ macro_rules! system_api {
             {
                 rows.fill(S::ZERO);
                 forces.row_bounds(&state, derivative, rows)?;
-                for (row, w) in rows.iter().zip(ws.inv_mass) {
-                    *bound = bound.max(row.to_f64() * w.first().map_or(0.0, |w| w.to_f64()));
+                for (row, &w) in rows.iter().zip(ws.inv_mass) {
+                    *bound = bound.max(row.to_f64() * w.to_f64());
                 }
             }
             Ok(crate::StabilityBounds::new(bounds[0], bounds[1], forces.damping_profile()))
@@ -244,7 +244,7 @@ pub struct System<S, F, const N: usize, const D: usize, const K: usize = 1> {
     position: [[S; D]; N],
     velocity: [[S; D]; N],
     mass: [S; N],
-    inv_mass: [[S; D]; N],
+    inv_mass: [S; N],
     forces: F,
     scratch: [[[S; D]; N]; K],
 }
@@ -286,10 +286,10 @@ impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize, const K: usize> 
     pub fn with_buffers(particles: &[Particle<S, D>; N], forces: F) -> Result<Self, ConfigError> {
         const { assert!(D >= 1, "a system needs at least one dimension") };
         const { assert!(K >= 1, "a system needs at least one scratch buffer") };
-        let mut inv_mass = [[S::ZERO; D]; N];
+        let mut inv_mass = [S::ZERO; N];
         for (i, (p, w)) in particles.iter().zip(inv_mass.iter_mut()).enumerate() {
             check_state(&p.position, &p.velocity).map_err(|e| at_index(e, i))?;
-            *w = [inverse_mass(p.mass, i)?; D];
+            *w = inverse_mass(p.mass, i)?;
         }
         forces.validate(N)?;
         Ok(Self {

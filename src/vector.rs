@@ -51,6 +51,21 @@ pub(crate) fn add_scaled<S: Scalar, const D: usize>(a: [S; D], s: S, b: [S; D]) 
     Some(out)
 }
 
+/// `a + s * b` with an overflow flag instead of an `Option` ([`Scalar::overflowing_add`]):
+/// `(value, false)` exactly when [`add_scaled`] gives `Some(value)`; no branch.
+#[inline(always)]
+pub(crate) fn add_scaled_flagged<S: Scalar, const D: usize>(a: [S; D], s: S, b: [S; D]) -> ([S; D], bool) {
+    let mut out = a;
+    let mut overflow = false;
+    for (o, b) in out.iter_mut().zip(b) {
+        let (p, m) = s.overflowing_mul(b);
+        let (r, n) = o.overflowing_add(p);
+        overflow |= m | n;
+        *o = r;
+    }
+    (out, overflow)
+}
+
 /// `a . b`, summed in index order.
 #[inline(always)]
 pub(crate) fn dot<S: Scalar, const D: usize>(a: [S; D], b: [S; D]) -> Option<S> {
@@ -72,4 +87,11 @@ pub(crate) fn is_finite<S: Scalar, const D: usize>(a: &[S; D]) -> bool {
 #[inline(always)]
 pub(crate) fn all_finite<S: Scalar>(values: &[S]) -> bool {
     values.iter().fold(true, |ok, v| ok & v.is_finite())
+}
+
+/// The largest [`Scalar::finiteness_key`] of `values` (0 for none): the same test as
+/// [`all_finite`] as a maximum, which vectorises with fewer instructions on x86-64.
+#[inline(always)]
+pub(crate) fn finiteness_key<S: Scalar>(values: &[S]) -> u32 {
+    values.iter().fold(0, |key, v| key.max(v.finiteness_key()))
 }

@@ -1,7 +1,7 @@
 //! Forward (explicit) Euler, the left-rectangle rule.
 
-use super::{Integrator, Workspace, buffers, evaluate, particle_inverse_mass};
-use crate::vector::{add_scaled, all_finite, is_finite};
+use super::{Integrator, Workspace, buffers, evaluate};
+use crate::vector::{add_scaled, add_scaled_flagged, all_finite, finiteness_key, is_finite};
 use crate::{Force, Scalar, StepError};
 
 /// Forward Euler, exactly as the seed writes it: both updates use the state at step `k`.
@@ -46,14 +46,12 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ForwardEuler {
 /// One Euler step with one scratch buffer: `v' = v + dt f(x, v) / m`, then
 /// `x' = x + dt v` (Forward Euler) or `x' = x + dt v'` (`SYMPLECTIC`).
 ///
-/// Two passes after the force, both over flat components and free of branches (so that the
-/// compiler can vectorise them; the inverse masses are stored per component for this): new
-/// velocities into the force buffer, with the new positions computed and every new value
-/// checked (overflow flags and a finiteness reduction) and nothing written; then the commit,
-/// which recomputes `x + dt v` (the same operation on the same values, so the value checked).
-/// On an overflow the force is evaluated again to name the first particle whose checked
-/// update overflows. On 32-bit Arm ([`EARLY_EXIT`]) pass 1 runs per particle instead, with one
-/// product `dt / m` per particle.
+/// Two passes after the force, both free of branches (so that the compiler can vectorise
+/// them): new velocities into the force buffer, with the new positions computed and every new
+/// value checked (overflow flags and a finiteness reduction) and nothing written; then the
+/// commit over flat components, which recomputes `x + dt v` (the same operation on the same
+/// values, so the value checked). On an overflow the force is evaluated again to name the
+/// first particle whose checked update overflows.
 pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SYMPLECTIC: bool>(
     ws: Workspace<'_, S, D>,
     forces: &F,
@@ -67,28 +65,25 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
     // Pass 1: new velocities into `f` (scratch only), new positions computed and every new
     // value checked; the state is not written.
     let (mut finite, mut key, mut overflow) = (true, 0, false);
-    if EARLY_EXIT {
-        let state = position.iter().zip(velocity.iter()).zip(inv_mass.iter().map(particle_inverse_mass));
-        for (i, (fi, ((x, v), w))) in f.iter_mut().zip(state).enumerate() {
+    let state = position.iter().zip(velocity.iter()).zip(inv_mass);
+    for (i, (fi, ((x, v), &w))) in f.iter_mut().zip(state).enumerate() {
+        let (nv, nx) = if EARLY_EXIT {
             let h = dt.checked_mul(w).ok_or(overflow_at(i))?;
             let nv = add_scaled(*v, h, *fi).ok_or(overflow_at(i))?;
-            let nx = add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v }).ok_or(overflow_at(i))?;
-            finite &= all_finite(&nv) & all_finite(&nx);
-            *fi = nv;
-        }
-    } else {
-        // Over flat components, with the inverse masses stored per component: no shuffles.
-        let state = position.as_flattened().iter().zip(velocity.as_flattened()).zip(inv_mass.as_flattened());
-        for (f, ((x, v), &w)) in f.as_flattened_mut().iter_mut().zip(state) {
+            (nv, add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v }).ok_or(overflow_at(i))?)
+        } else {
             let (h, a) = dt.overflowing_mul(w);
-            let (p, b) = h.overflowing_mul(*f);
-            let (nv, c) = v.overflowing_add(p);
-            let (q, d) = dt.overflowing_mul(if SYMPLECTIC { nv } else { *v });
-            let (nx, e) = x.overflowing_add(q);
-            overflow |= a | b | c | d | e;
-            key = key.max(nv.finiteness_key()).max(nx.finiteness_key());
-            *f = nv;
+            let (nv, b) = add_scaled_flagged(*v, h, *fi);
+            let (nx, c) = add_scaled_flagged(*x, dt, if SYMPLECTIC { nv } else { *v });
+            overflow |= a | b | c;
+            (nv, nx)
+        };
+        if EARLY_EXIT {
+            finite &= all_finite(&nv) & all_finite(&nx);
+        } else {
+            key = key.max(finiteness_key(&nv)).max(finiteness_key(&nx));
         }
+        *fi = nv;
     }
     if overflow {
         return Err(overflow_error::<S, D, F, SYMPLECTIC>(forces, position, velocity, mass, inv_mass, f, dt));
@@ -135,15 +130,15 @@ fn overflow_error<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SYMP
     x: &[[S; D]],
     v: &[[S; D]],
     mass: &[S],
-    inv_mass: &[[S; D]],
+    inv_mass: &[S],
     f: &mut [[S; D]],
     dt: S,
 ) -> StepError {
     if let Err(e) = evaluate(forces, x, v, mass, f) {
         return e;
     }
-    let particle = f.iter().zip(x).zip(v).zip(inv_mass).position(|(((f, x), v), w)| {
-        let nv = dt.checked_mul(particle_inverse_mass(w)).and_then(|h| add_scaled(*v, h, *f));
+    let particle = f.iter().zip(x).zip(v).zip(inv_mass).position(|(((f, x), v), &w)| {
+        let nv = dt.checked_mul(w).and_then(|h| add_scaled(*v, h, *f));
         nv.and_then(|nv| add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v })).is_none()
     });
     StepError::Overflow { particle }

@@ -1,6 +1,6 @@
 //! Heun's method, the explicit trapezoid rule.
 
-use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow, particle_inverse_mass};
+use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
 use crate::{Force, Scalar, StepError};
 
 /// Heun's method (explicit trapezoid): an Euler predictor, then the average of the derivatives
@@ -40,10 +40,10 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Heun {
         let half = halve(dt)?;
         evaluate(forces, position, velocity, mass, f0)?;
         // predictor; f0 becomes the first half of the new velocity, v + dt/2 f0 / m
-        for (i, ((x, v), ((f0, w), (xp, vp)))) in position
+        for (i, ((x, v), ((f0, &w), (xp, vp)))) in position
             .iter()
             .zip(velocity.iter())
-            .zip(f0.iter_mut().zip(inv_mass.iter().map(particle_inverse_mass)).zip(xp.iter_mut().zip(vp.iter_mut())))
+            .zip(f0.iter_mut().zip(inv_mass).zip(xp.iter_mut().zip(vp.iter_mut())))
             .enumerate()
         {
             let h = dt.checked_mul(w).ok_or(overflow(i))?;
@@ -52,14 +52,10 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Heun {
             *f0 = axpy(*v, half.checked_mul(w).ok_or(overflow(i))?, *f0).ok_or(overflow(i))?;
         }
         evaluate(forces, xp, vp, mass, f1)?;
-        for (i, ((x, v), ((f1, w), (xp, (vp, f0))))) in position
+        for (i, ((x, v), ((f1, &w), (xp, (vp, f0))))) in position
             .iter()
             .zip(velocity.iter())
-            .zip(
-                f1.iter()
-                    .zip(inv_mass.iter().map(particle_inverse_mass))
-                    .zip(xp.iter_mut().zip(vp.iter_mut().zip(f0.iter()))),
-            )
+            .zip(f1.iter().zip(inv_mass).zip(xp.iter_mut().zip(vp.iter_mut().zip(f0.iter()))))
             .enumerate()
         {
             *xp = axpy(axpy(*x, half, *v).ok_or(overflow(i))?, half, *vp).ok_or(overflow(i))?;

@@ -57,7 +57,7 @@ impl<S: Scalar> Default for SolverSettings<S> {
 }
 
 /// The state at the start of the step: positions, velocities, masses, inverse masses.
-type Frozen<'a, S, const D: usize> = (&'a [[S; D]], &'a [[S; D]], &'a [S], &'a [[S; D]]);
+type Frozen<'a, S, const D: usize> = (&'a [[S; D]], &'a [[S; D]], &'a [S], &'a [S]);
 
 /// Solves one backward-Euler step of length `h`: on success `vn` holds `v'` and `xn` holds
 /// `x + h v'`. Uses four more buffers. Returns the Newton iterations used.
@@ -85,11 +85,8 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         let mut worst = S::ZERO;
         let mut finite = true;
         let mut speed = S::ONE;
-        for (i, ((r, f), ((vn, v), (&m, w)))) in r
-            .iter_mut()
-            .zip(f.iter())
-            .zip(vn.iter().zip(velocity).zip(mass.iter().zip(inv_mass.iter().map(super::particle_inverse_mass))))
-            .enumerate()
+        for (i, ((r, f), ((vn, v), (&m, &w)))) in
+            r.iter_mut().zip(f.iter()).zip(vn.iter().zip(velocity).zip(mass.iter().zip(inv_mass))).enumerate()
         {
             let e = overflow(i);
             *r = if m == S::ZERO {

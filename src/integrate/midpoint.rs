@@ -1,6 +1,6 @@
 //! The explicit midpoint rule (RK2).
 
-use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow, particle_inverse_mass};
+use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
 use crate::{Force, Scalar, StepError};
 
 /// Explicit midpoint (second-order Runge-Kutta): a half Euler step to the midpoint, then the
@@ -40,20 +40,20 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Midpoint {
         let [f, xm, vm] = buffers::<S, D, 3>(scratch, position.len())?;
         let half = halve(dt)?;
         evaluate(forces, position, velocity, mass, f)?;
-        for (i, ((x, v), ((f, w), (xm, vm)))) in position
+        for (i, ((x, v), ((f, &w), (xm, vm)))) in position
             .iter()
             .zip(velocity.iter())
-            .zip(f.iter().zip(inv_mass.iter().map(particle_inverse_mass)).zip(xm.iter_mut().zip(vm.iter_mut())))
+            .zip(f.iter().zip(inv_mass).zip(xm.iter_mut().zip(vm.iter_mut())))
             .enumerate()
         {
             *xm = axpy(*x, half, *v).ok_or(overflow(i))?;
             *vm = axpy(*v, half.checked_mul(w).ok_or(overflow(i))?, *f).ok_or(overflow(i))?;
         }
         evaluate(forces, xm, vm, mass, f)?;
-        for (i, ((x, v), ((f, w), (xm, vm)))) in position
+        for (i, ((x, v), ((f, &w), (xm, vm)))) in position
             .iter()
             .zip(velocity.iter())
-            .zip(f.iter_mut().zip(inv_mass.iter().map(particle_inverse_mass)).zip(xm.iter_mut().zip(vm.iter())))
+            .zip(f.iter_mut().zip(inv_mass).zip(xm.iter_mut().zip(vm.iter())))
             .enumerate()
         {
             *xm = axpy(*x, dt, *vm).ok_or(overflow(i))?;

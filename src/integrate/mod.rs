@@ -39,11 +39,8 @@ pub struct Workspace<'a, S, const D: usize> {
     pub velocity: &'a mut [[S; D]],
     /// Masses (zero for pinned particles).
     pub mass: &'a [S],
-    /// Inverse masses, one per component: each particle's `1 / m` repeated `D` times (zero
-    /// for pinned particles, which therefore keep their velocity). Stored per component so
-    /// that the velocity update `v + dt f / m` is a component-wise product over flat
-    /// components, which vector units run without shuffles.
-    pub inv_mass: &'a [[S; D]],
+    /// Inverse masses (zero for pinned particles, which therefore keep their velocity).
+    pub inv_mass: &'a [S],
     /// Scratch buffers.
     pub scratch: &'a mut [[S; D]],
 }
@@ -112,13 +109,6 @@ pub(crate) fn evaluate<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     f: &mut [[S; D]],
 ) -> Result<(), StepError> {
     forces.assign(&crate::State { position, velocity, mass }, f)
-}
-
-/// A particle's inverse mass, from its per-component copies in [`Workspace::inv_mass`] (all
-/// equal): for the updates that run per particle, one product `h / m` instead of `D`.
-#[inline(always)]
-pub(crate) fn particle_inverse_mass<S: Scalar, const D: usize>(w: &[S; D]) -> S {
-    w.first().copied().unwrap_or(S::ZERO)
 }
 
 /// `x + h v`, the building block of every stage; `None` on fixed-point overflow.

@@ -1,6 +1,6 @@
 //! The classic fourth-order Runge-Kutta method.
 
-use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow, particle_inverse_mass};
+use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
 use crate::{Force, Scalar, StepError};
 
 /// Classic fourth-order Runge-Kutta on `Y = (x, v)`, `Y' = (v, f(x, v) / m)`:
@@ -56,14 +56,10 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Rk4 {
 
         // Stage 1: sums start with k1; stage state Y + dt/2 k1.
         evaluate(forces, position, velocity, mass, f)?;
-        for (i, ((x, v), ((f, w), ((sx, sv), (xs, vs))))) in position
+        for (i, ((x, v), ((f, &w), ((sx, sv), (xs, vs))))) in position
             .iter()
             .zip(velocity.iter())
-            .zip(
-                f.iter()
-                    .zip(inv_mass.iter().map(particle_inverse_mass))
-                    .zip(sx.iter_mut().zip(sv.iter_mut()).zip(xs.iter_mut().zip(vs.iter_mut()))),
-            )
+            .zip(f.iter().zip(inv_mass).zip(sx.iter_mut().zip(sv.iter_mut()).zip(xs.iter_mut().zip(vs.iter_mut()))))
             .enumerate()
         {
             let e = overflow(i);
@@ -76,14 +72,10 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Rk4 {
         // Stages 2 and 3: sums += 2 k; next stage state at dt/2 (after 2) and dt (after 3).
         for h in [half, dt] {
             evaluate(forces, xs, vs, mass, f)?;
-            for (i, ((x, v), ((f, w), ((sx, sv), (xs, vs))))) in position
+            for (i, ((x, v), ((f, &w), ((sx, sv), (xs, vs))))) in position
                 .iter()
                 .zip(velocity.iter())
-                .zip(
-                    f.iter()
-                        .zip(inv_mass.iter().map(particle_inverse_mass))
-                        .zip(sx.iter_mut().zip(sv.iter_mut()).zip(xs.iter_mut().zip(vs.iter_mut()))),
-                )
+                .zip(f.iter().zip(inv_mass).zip(sx.iter_mut().zip(sv.iter_mut()).zip(xs.iter_mut().zip(vs.iter_mut()))))
                 .enumerate()
             {
                 let e = overflow(i);
@@ -96,14 +88,10 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Rk4 {
         }
         // Stage 4 and the update.
         evaluate(forces, xs, vs, mass, f)?;
-        for (i, ((x, v), ((f, w), ((sx, sv), (xs, vs))))) in position
+        for (i, ((x, v), ((f, &w), ((sx, sv), (xs, vs))))) in position
             .iter()
             .zip(velocity.iter())
-            .zip(
-                f.iter()
-                    .zip(inv_mass.iter().map(particle_inverse_mass))
-                    .zip(sx.iter().zip(sv.iter()).zip(xs.iter_mut().zip(vs.iter_mut()))),
-            )
+            .zip(f.iter().zip(inv_mass).zip(sx.iter().zip(sv.iter()).zip(xs.iter_mut().zip(vs.iter_mut()))))
             .enumerate()
         {
             let e = overflow(i);

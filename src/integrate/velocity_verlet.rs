@@ -1,6 +1,6 @@
 //! Velocity Verlet.
 
-use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow, particle_inverse_mass};
+use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
 use crate::{Force, Scalar, StepError};
 
 /// Velocity Verlet: the position from a Taylor step, the velocity from the average of the
@@ -47,10 +47,10 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for VelocityVerlet {
         let half = halve(dt)?;
         evaluate(forces, position, velocity, mass, f0)?;
         // f0 becomes the first half of the new velocity, v + dt/2 a_k
-        for (i, ((x, v), ((f0, w), (nx, vp)))) in position
+        for (i, ((x, v), ((f0, &w), (nx, vp)))) in position
             .iter()
             .zip(velocity.iter())
-            .zip(f0.iter_mut().zip(inv_mass.iter().map(particle_inverse_mass)).zip(nx.iter_mut().zip(vp.iter_mut())))
+            .zip(f0.iter_mut().zip(inv_mass).zip(nx.iter_mut().zip(vp.iter_mut())))
             .enumerate()
         {
             let e = overflow(i);
@@ -60,9 +60,7 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for VelocityVerlet {
             *f0 = axpy(*v, half.checked_mul(w).ok_or(e)?, *f0).ok_or(e)?;
         }
         evaluate(forces, nx, vp, mass, f1)?;
-        for (i, ((f1, w), (vp, f0))) in
-            f1.iter().zip(inv_mass.iter().map(particle_inverse_mass)).zip(vp.iter_mut().zip(f0.iter())).enumerate()
-        {
+        for (i, ((f1, &w), (vp, f0))) in f1.iter().zip(inv_mass).zip(vp.iter_mut().zip(f0.iter())).enumerate() {
             *vp = axpy(*f0, half.checked_mul(w).ok_or(overflow(i))?, *f1).ok_or(overflow(i))?;
         }
         commit(position, velocity, nx, vp)
