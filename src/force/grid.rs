@@ -144,8 +144,8 @@ impl<S: Scalar> GridSprings<S> {
     ) -> Result<(), StepError> {
         let range = self.range()?;
         let missing = StepError::ParticleOutOfRange { particle: range.end.saturating_sub(1) };
-        let (xa, va) = (x.get(range.clone()).ok_or(missing)?, v.get(range.clone()).ok_or(missing)?);
-        let (x, v) = (xa.as_flattened(), va.as_flattened());
+        let x = x.get(range.clone()).ok_or(missing)?.as_flattened();
+        let v = v.get(range.clone()).ok_or(missing)?.as_flattened();
         if out.len() < range.end {
             return Err(missing);
         }
@@ -155,6 +155,7 @@ impl<S: Scalar> GridSprings<S> {
             before.fill([S::ZERO; D]);
             after.fill([S::ZERO; D]);
         }
+        let out = out.as_flattened_mut();
         let width = self.cols * D;
         if width == 0 {
             return Ok(());
@@ -164,10 +165,9 @@ impl<S: Scalar> GridSprings<S> {
         // across row ends can also raise, the checked row loop below computes the grid again
         // and finds the exact error (or none). Both perform the same operations on the same
         // values, so the result does not depend on the path.
-        if ASSIGN && self.cols >= 2 && !self.flagged_overflows::<D>(kx, bv, (xa, va), out) {
+        if ASSIGN && self.cols >= 2 && !self.flagged_overflows::<D>(kx, bv, x, v, out) {
             return Ok(());
         }
-        let out = out.as_flattened_mut();
         let rows = x.chunks_exact(width).zip(v.chunks_exact(width));
         for (i, (out_row, (xr, vr))) in out.chunks_exact_mut(width).zip(rows).enumerate() {
             let row = self.row(kx, bv, x, v, i, (xr, vr));
@@ -210,30 +210,18 @@ impl<S: Scalar> GridSprings<S> {
     /// The force of the whole grid (`cols >= 2`), overwriting `out`, with overflow flags;
     /// `true` if any operation overflowed. The inner rows run as one flat span, one long loop
     /// (many short row loops spend much of their time in remainders); its left and right
-    /// neighbours run across the row ends, so the two end nodes of every row are computed
-    /// again afterwards ([`flagged_ends`](Self::flagged_ends)), and the interior of the first
-    /// and last rows on its own.
-    fn flagged_overflows<const D: usize>(
-        &self,
-        kx: S,
-        bv: S,
-        (xa, va): (&[[S; D]], &[[S; D]]),
-        out: &mut [[S; D]],
-    ) -> bool {
-        if self.rows == 0 {
-            return false;
-        }
-        let (x, v) = (xa.as_flattened(), va.as_flattened());
+    /// neighbours run across the row ends, so the two end nodes of every inner row are
+    /// computed again afterwards, like those of the first and last rows.
+    fn flagged_overflows<const D: usize>(&self, kx: S, bv: S, x: &[S], v: &[S], out: &mut [S]) -> bool {
         let width = self.cols * D;
         let inner = self.rows.saturating_sub(2) * width;
         let mut overflow = false;
-        let flat = out.as_flattened_mut();
         if inner > 0 {
             let span = |s, from: usize| slice(s, from..from + inner);
             let ((xc, xl), (xn, xu)) = ((span(x, width), span(x, width - D)), (span(x, width + D), span(x, 0)));
             let ((vc, vl), (vn, vu)) = ((span(v, width), span(v, width - D)), (span(v, width + D), span(v, 0)));
             let (xd, vd) = (span(x, 2 * width), span(v, 2 * width));
-            let o = flat.get_mut(width..width + inner);
+            let o = out.get_mut(width..width + inner);
             if let (Some(o), Some(x), Some(xl), Some(xn), Some(xu), Some(xd)) = (o, xc, xl, xn, xu, xd)
                 && let (Some(v), Some(vl), Some(vn), Some(vu), Some(vd)) = (vc, vl, vn, vu, vd)
             {
@@ -243,103 +231,19 @@ impl<S: Scalar> GridSprings<S> {
                 return true;
             }
         }
-        // The interior of the first and the last row.
-        for i in [0, self.rows - 1] {
-            let (Some(o), Some(xr), Some(vr)) =
-                (flat.get_mut(i * width..(i + 1) * width), row_of(x, i, width), row_of(v, i, width))
-            else {
-                return true;
-            };
+        let rows = x.chunks_exact(width).zip(v.chunks_exact(width));
+        for (i, (out_row, (xr, vr))) in out.chunks_exact_mut(width).zip(rows).enumerate() {
             let row = self.row(kx, bv, x, v, i, (xr, vr));
+            let last = width - D;
             let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
-            overflow |= row.flagged(o, D, width - 2 * D, (xr, vr), from(2 * D));
-        }
-        overflow | self.flagged_ends(kx, bv, (xa, va), out)
-    }
-
-    /// The two end nodes (columns 0 and `cols - 1`, `cols >= 2`) of every row, overwriting
-    /// `out`, with overflow flags; `true` if any operation overflowed (or the state is shorter
-    /// than the grid, never by construction). The same operations on the same values as
-    /// [`Row::flagged`]. The last node of row `i` and the first of row `i + 1` are neighbours
-    /// in memory: for the inner rows they are computed as such pairs, from arrays of a few
-    /// nodes (no row slices), which the compiler turns into short straight code.
-    fn flagged_ends<const D: usize>(&self, kx: S, bv: S, (x, v): (&[[S; D]], &[[S; D]]), out: &mut [[S; D]]) -> bool {
-        let (rows, cols) = (self.rows, self.cols);
-        let mut overflow = false;
-        // Pairs across the boundaries after rows 1 ..= rows - 3 (all four neighbour rows exist).
-        for i in 1..rows.saturating_sub(2) {
-            let n = (i + 1) * cols - 1;
-            let (Some(xs), Some(vs), Some(o)) = (pair(x, n, cols), pair(v, n, cols), out.get_mut(n..n + 2)) else {
-                return true;
-            };
-            for (o, (p, q)) in o.iter_mut().zip(xs.iter().zip(&vs)) {
-                for (o, (p, q)) in o.iter_mut().zip(p.iter().zip(q)) {
-                    let (value, flag) = flagged_value(kx, bv, *p, *q);
-                    overflow |= flag;
-                    *o = value;
-                }
+            overflow |= row.flagged(out_row, 0, D, (xr, vr), from(D));
+            if i == 0 || i + 1 == self.rows {
+                overflow |= row.flagged(out_row, D, last - D, (xr, vr), from(2 * D));
             }
-        }
-        // The rest one by one: both ends of the first and last rows, the first node of row 1
-        // and the last of row `rows - 2`.
-        let last = rows.saturating_sub(1);
-        for (row, col) in
-            [(0, 0), (0, cols - 1), (1, 0), (last.saturating_sub(1), cols - 1), (last, 0), (last, cols - 1)]
-        {
-            if row >= rows {
-                continue;
-            }
-            let c = row * cols + col;
-            let (l, r) = (if col == 0 { c } else { c - 1 }, if col + 1 == cols { c } else { c + 1 });
-            let (u, d) = (if row == 0 { c } else { c - cols }, if row == last { c } else { c + cols });
-            let (Some(xs), Some(vs), Some(o)) = (nodes(x, [c, l, r, u, d]), nodes(v, [c, l, r, u, d]), out.get_mut(c))
-            else {
-                return true;
-            };
-            overflow |= flagged_node(kx, bv, xs, vs, o);
+            overflow |= row.flagged(out_row, last, D, from(last - D), from(last));
         }
         overflow
     }
-}
-
-/// The stencil values `[c, l, r, u, d]` (a node and its left, right, up and down neighbours,
-/// the node itself for a missing one), component by component, of the pair of nodes `n` (last
-/// of its row) and `n + 1` (first of the next row) of a grid with `cols` columns, when the
-/// rows above and below both exist. Copied into arrays: the compiler then computes the pair in
-/// straight code (41 x 41 f32 grid: 23.0 -> 20.4 instructions per particle-sub-step against
-/// the same stencil loop as the span on slices of the pair).
-#[inline(always)]
-fn pair<S: Scalar, const D: usize>(s: &[[S; D]], n: usize, cols: usize) -> Option<[[[S; 5]; D]; 2]> {
-    let [w0, w1, w2, w3]: &[[S; D]; 4] = s.get(n.checked_sub(1)?..n + 3)?.try_into().ok()?;
-    let [ua, ub]: &[[S; D]; 2] = s.get(n.checked_sub(cols)?..n + 2 - cols)?.try_into().ok()?;
-    let [da, db]: &[[S; D]; 2] = s.get(n + cols..n + cols + 2)?.try_into().ok()?;
-    let node = |nodes: [&[S; D]; 5]| core::array::from_fn(|k| nodes.map(|a| a.get(k).copied().unwrap_or(S::ZERO)));
-    // Node n has the left neighbour w0 and no right one; node n + 1 no left one and the right w3.
-    Some([node([w1, w0, w1, ua, da]), node([w2, w2, w3, ub, db])])
-}
-
-/// Row `i` of a flat array of rows of `width` components.
-fn row_of<S>(s: &[S], i: usize, width: usize) -> Option<&[S]> {
-    s.get(i * width..(i + 1) * width)
-}
-
-/// The nodes at `indices`, if all exist.
-fn nodes<S, const D: usize>(s: &[[S; D]], [c, l, r, u, d]: [usize; 5]) -> Option<[&[S; D]; 5]> {
-    Some([s.get(c)?, s.get(l)?, s.get(r)?, s.get(u)?, s.get(d)?])
-}
-
-/// [`flagged_value`] on every component of one node, given the nodes `[c, l, r, u, d]` of its
-/// stencil for positions and velocities; `true` on overflow.
-#[inline(always)]
-fn flagged_node<S: Scalar, const D: usize>(kx: S, bv: S, x: [&[S; D]; 5], v: [&[S; D]; 5], out: &mut [S; D]) -> bool {
-    let mut overflow = false;
-    for (k, o) in out.iter_mut().enumerate() {
-        let at = |nodes: [&[S; D]; 5]| nodes.map(|a| a.get(k).copied().unwrap_or(S::ZERO));
-        let (value, flag) = flagged_value(kx, bv, at(x), at(v));
-        overflow |= flag;
-        *o = value;
-    }
-    overflow
 }
 
 /// `s[r]`, empty when out of range (never, by construction).
@@ -452,31 +356,20 @@ impl<S: Scalar> Row<'_, S> {
         let (positions, velocities) = self.window(start, len, (xl, vl), (xn, vn));
         let mut overflow = false;
         for (o, (p, q)) in out.iter_mut().zip(positions.zip(velocities)) {
-            let ((((&c, &l), &r), &u), &d) = p;
-            let ((((&cv, &lv), &rv), &uv), &dv) = q;
-            let (value, flag) = flagged_value(self.kx, self.bv, [c, l, r, u, d], [cv, lv, rv, uv, dv]);
-            overflow |= flag;
-            *o = value;
+            let ((dx, a), (dv, b)) = (flagged_differences(p), flagged_differences(q));
+            let ((tx, c), (tv, d)) = (self.kx.overflowing_mul(dx), self.bv.overflowing_mul(dv));
+            let (t, e) = tx.overflowing_add(tv);
+            let (r, f) = S::ZERO.overflowing_sub(t);
+            overflow |= a | b | c | d | e | f;
+            *o = r;
         }
         overflow
     }
 }
 
-/// `0 - (kx sum (x_c - x_nb) + bv sum (v_c - v_nb))` for one component from the values
-/// `[c, l, r, u, d]` of the node and its left, right, up and down neighbours, with an overflow
-/// flag: the one update of every flagged loop.
-#[inline(always)]
-fn flagged_value<S: Scalar>(kx: S, bv: S, x: [S; 5], v: [S; 5]) -> (S, bool) {
-    let ((dx, a), (dv, b)) = (flagged_differences(x), flagged_differences(v));
-    let ((tx, c), (tv, d)) = (kx.overflowing_mul(dx), bv.overflowing_mul(dv));
-    let (t, e) = tx.overflowing_add(tv);
-    let (r, f) = S::ZERO.overflowing_sub(t);
-    (r, a | b | c | d | e | f)
-}
-
 /// [`differences`] with an overflow flag.
 #[inline(always)]
-fn flagged_differences<S: Scalar>([c, l, r, u, d]: [S; 5]) -> (S, bool) {
+fn flagged_differences<S: Scalar>(((((&c, &l), &r), &u), &d): Stencil<'_, S>) -> (S, bool) {
     let ((cl, a), (cr, b)) = (c.overflowing_sub(l), c.overflowing_sub(r));
     let ((cu, e), (cd, f)) = (c.overflowing_sub(u), c.overflowing_sub(d));
     let ((h, g), (w, i)) = (cl.overflowing_add(cr), cu.overflowing_add(cd));
