@@ -2,6 +2,8 @@
 
 use alloc::vec::Vec;
 
+use crate::aligned::LineAligned;
+
 use crate::diagnostics::Diagnostics;
 use crate::integrate::{Integrator, Workspace};
 use crate::particle::{at_index, check_state, inverse_mass};
@@ -25,12 +27,12 @@ use crate::{AdvanceError, ConfigError, Force, Particle, Scalar, State, StepError
 /// ```
 #[derive(Clone, Debug)]
 pub struct DynSystem<S, F, const D: usize> {
-    position: Vec<[S; D]>,
-    velocity: Vec<[S; D]>,
-    mass: Vec<S>,
-    inv_mass: Vec<S>,
+    position: LineAligned<[S; D]>,
+    velocity: LineAligned<[S; D]>,
+    mass: LineAligned<S>,
+    inv_mass: LineAligned<S>,
     forces: F,
-    scratch: Vec<[S; D]>,
+    scratch: LineAligned<[S; D]>,
 }
 
 impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
@@ -51,9 +53,9 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             position: particles.iter().map(|p| p.position).collect(),
             velocity: particles.iter().map(|p| p.velocity).collect(),
             mass: particles.iter().map(|p| p.mass).collect(),
-            inv_mass,
+            inv_mass: LineAligned::new(&inv_mass),
             forces,
-            scratch: Vec::new(),
+            scratch: LineAligned::new(&[]),
         })
     }
 

@@ -44,6 +44,8 @@
 #[cfg(feature = "alloc")]
 extern crate alloc;
 
+#[cfg(feature = "alloc")]
+mod aligned;
 mod analytic;
 mod diagnostics;
 #[cfg(feature = "alloc")]
