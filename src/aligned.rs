@@ -6,8 +6,9 @@ use core::ops::{Deref, DerefMut};
 /// The cache-line size the storage aligns to.
 const LINE: usize = 64;
 
-/// Values in a `Vec` over-allocated by less than one cache line and used from its first
-/// element that starts on a 64-byte boundary, without `unsafe` (only the address is read).
+/// Values in a `Vec` over-allocated by `64 / gcd(size, 64)` elements (16 for a 12-byte
+/// `[f32; 3]`: up to 144 bytes of padding in front) and used from its first element that starts
+/// on a 64-byte boundary, without `unsafe` (only the address is read).
 ///
 /// A `Vec<[f32; 3]>` starts wherever the allocator puts it, often 16 or 48 bytes past a line;
 /// the native 41 x 41 f32 lattice step then takes 14 to 20 % longer than with its arrays at 0
@@ -32,7 +33,6 @@ impl<T: Clone> LineAligned<T> {
             storage.resize(start, first.clone());
         }
         storage.extend_from_slice(values);
-        let start = start.min(storage.len());
         Self { storage, start }
     }
 
@@ -51,18 +51,26 @@ impl<T: Clone> FromIterator<T> for LineAligned<T> {
     }
 }
 
+impl<T> LineAligned<T> {
+    /// The first used element, clamped to the storage (an empty one has no padding), so that
+    /// slicing from it cannot panic. One plain index: a slice built with `get(..)` and a
+    /// fallback kept the compiler from vectorising the kernels over it.
+    fn first(&self) -> usize {
+        self.start.min(self.storage.len())
+    }
+}
+
 impl<T> Deref for LineAligned<T> {
     type Target = [T];
     fn deref(&self) -> &[T] {
-        // `start <= storage.len()` by construction (`new` clamps it): no panic.
-        &self.storage[self.start.min(self.storage.len())..]
+        &self.storage[self.first()..]
     }
 }
 
 impl<T> DerefMut for LineAligned<T> {
     fn deref_mut(&mut self) -> &mut [T] {
-        let start = self.start.min(self.storage.len());
-        &mut self.storage[start..]
+        let first = self.first();
+        &mut self.storage[first..]
     }
 }
 

@@ -3,7 +3,6 @@
 use alloc::vec::Vec;
 
 use crate::aligned::LineAligned;
-
 use crate::diagnostics::Diagnostics;
 use crate::integrate::{Integrator, Workspace};
 use crate::particle::{at_index, check_state, inverse_mass};
