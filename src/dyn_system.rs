@@ -4,7 +4,7 @@ use alloc::vec::Vec;
 
 use crate::aligned::LineAligned;
 use crate::diagnostics::Diagnostics;
-use crate::integrate::{Integrator, Workspace};
+use crate::integrate::{Integrator, NextState, Workspace};
 use crate::particle::{at_index, check_state, inverse_mass};
 use crate::system::{check_dt, system_api};
 use crate::{AdvanceError, ConfigError, Force, Particle, Scalar, State, StepError};
@@ -32,6 +32,11 @@ pub struct DynSystem<S, F, const D: usize> {
     inv_mass: LineAligned<S>,
     forces: F,
     scratch: LineAligned<[S; D]>,
+    /// The second copy of the state, which integrators with
+    /// [`WRITES_NEXT`](Integrator::WRITES_NEXT) write into (allocated on their first step);
+    /// swapped with the state when a step succeeds.
+    next_position: LineAligned<[S; D]>,
+    next_velocity: LineAligned<[S; D]>,
 }
 
 impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
@@ -55,6 +60,8 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             inv_mass: LineAligned::new(&inv_mass),
             forces,
             scratch: LineAligned::new(&[]),
+            next_position: LineAligned::new(&[]),
+            next_velocity: LineAligned::new(&[]),
         })
     }
 
@@ -65,16 +72,34 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
     /// As [`System::step`](crate::System::step); the state is unchanged on error.
     pub fn step<I: Integrator<S, D>>(&mut self, integrator: &mut I, dt: S) -> Result<(), StepError> {
         check_dt(dt)?;
-        let (ws, forces) = self.workspace(I::SCRATCH);
-        integrator.step(ws, forces, dt)
+        if !I::WRITES_NEXT {
+            let (ws, forces) = self.workspace(I::SCRATCH);
+            return integrator.step(ws, forces, dt);
+        }
+        let n = self.position.len();
+        if self.next_position.len() < n || self.next_velocity.len() < n {
+            self.next_position.resize(n, [S::ZERO; D]);
+            self.next_velocity.resize(n, [S::ZERO; D]);
+        }
+        self.grow_scratch(I::SCRATCH);
+        let next = NextState {
+            position: &self.position,
+            velocity: &self.velocity,
+            mass: &self.mass,
+            inv_mass: &self.inv_mass,
+            next_position: &mut self.next_position,
+            next_velocity: &mut self.next_velocity,
+            scratch: &mut self.scratch,
+        };
+        integrator.step_into(next, &self.forces, dt)?;
+        core::mem::swap(&mut self.position, &mut self.next_position);
+        core::mem::swap(&mut self.velocity, &mut self.next_velocity);
+        Ok(())
     }
 
     /// The state and at least `buffers` scratch buffers (grown here when short), and the forces.
     fn workspace(&mut self, buffers: usize) -> (Workspace<'_, S, D>, &F) {
-        let needed = buffers.saturating_mul(self.position.len());
-        if self.scratch.len() < needed {
-            self.scratch.resize(needed, [S::ZERO; D]);
-        }
+        self.grow_scratch(buffers);
         let ws = Workspace {
             position: &mut self.position,
             velocity: &mut self.velocity,
@@ -83,6 +108,14 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             scratch: &mut self.scratch,
         };
         (ws, &self.forces)
+    }
+
+    /// Grows the scratch memory to at least `buffers` buffers.
+    fn grow_scratch(&mut self, buffers: usize) {
+        let needed = buffers.saturating_mul(self.position.len());
+        if self.scratch.len() < needed {
+            self.scratch.resize(needed, [S::ZERO; D]);
+        }
     }
 
     system_api!();

@@ -64,9 +64,11 @@ pub use diagnostics::Diagnostics;
 #[cfg(feature = "alloc")]
 pub use dyn_system::DynSystem;
 pub use error::{AdvanceError, ConfigError, Parameter, StepError};
-pub use force::{AnchorSpring, DampingProfile, Derivative, Drag, Element, Force, Gravity, GridSprings, Spring, State};
+pub use force::{
+    AnchorSpring, BlockVisitor, DampingProfile, Derivative, Drag, Element, Force, Gravity, GridSprings, Spring, State,
+};
 pub use integrate::{
-    BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, Rk4, SolverSettings,
+    BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, Rk4, SolverSettings,
     SymplecticEuler, VelocityVerlet, Workspace,
 };
 pub use particle::Particle;

@@ -130,6 +130,132 @@ per_scalar!(assign_is_accumulate_into_zero {
     q8_24: I8F24 => (),
 });
 
+/// `assign_blocks` hands out the bits of `assign` in blocks that cover every particle in
+/// order, for shapes that fit one block and shapes split into blocks of one or more rows,
+/// alone and inside a tuple (one block).
+fn assign_blocks_is_assign<S: Scalar>((): ()) {
+    let bits = |f: &[[S; 3]]| -> Vec<[u64; 3]> { f.iter().map(|p| to_f64(*p).map(f64::to_bits)).collect() };
+    let shapes = SHAPES.into_iter().chain([(41, 41), (3, 1000), (5, 700), (2050, 1), (50, 41), (1, 2049)]);
+    for (rows, cols) in shapes {
+        for offset in [0, 2] {
+            let (x, v, m, grid, _) = case::<S, 3>(rows, cols, offset, 5 + rows as u64 * 3 + cols as u64);
+            let state = State { position: &x, velocity: &v, mass: &m };
+            let mut assigned = vec![[S::ONE; 3]; x.len()];
+            grid.assign(&state, &mut assigned).unwrap();
+            let check = |force: &dyn Force<S, 3>, blocks_at_least: usize| {
+                let mut seen = Vec::new();
+                let mut blocks = 0;
+                let mut scratch = vec![[S::ONE; 3]; x.len()];
+                force
+                    .assign_blocks(&state, &mut scratch, &mut |range, block| {
+                        assert_eq!(range.start, seen.len(), "{rows}x{cols}+{offset}: blocks in order");
+                        assert_eq!(range.len(), block.len());
+                        seen.extend_from_slice(block);
+                        blocks += 1;
+                        Ok(())
+                    })
+                    .unwrap();
+                assert_eq!(bits(&seen), bits(&assigned), "{rows}x{cols}+{offset}");
+                assert!(blocks >= blocks_at_least, "{rows}x{cols}+{offset}: {blocks} blocks");
+            };
+            // Rows of about 2048 particles per block, plus the particles before and after.
+            let grid_blocks = (rows * cols).div_ceil((2048 / cols.max(1)).max(1) * cols);
+            check(&grid, grid_blocks + usize::from(offset > 0) + 1);
+            let gravity = mote::Gravity::new([S::ZERO; 3]).unwrap();
+            check(&(grid, gravity), 1);
+        }
+    }
+}
+per_scalar!(assign_blocks_is_assign {
+    f64: f64 => (),
+    f32: f32 => (),
+    q16_16: I16F16 => (),
+    q8_24: I8F24 => (),
+});
+
+/// A visitor's error ends `assign_blocks` and is returned; a true fixed-point overflow in a
+/// later block is the error of `assign`, with the blocks before it visited.
+#[test]
+fn assign_blocks_errors() {
+    let (x, v, m, grid, _) = case::<f64, 3>(5, 700, 0, 3);
+    let state = State { position: &x, velocity: &v, mass: &m };
+    let mut f = vec![[0.0; 3]; x.len()];
+    let mut calls = 0;
+    let stop = StepError::NonFinite { particle: 9 };
+    let result = grid.assign_blocks(&state, &mut f, &mut |_, _| {
+        calls += 1;
+        Err(stop)
+    });
+    assert_eq!((result, calls), (Err(stop), 1));
+
+    let q = |x: f64| I16F16::from_num(x);
+    let (rows, cols) = (6, 1000);
+    let mut x: Vec<[I16F16; 1]> = (0..rows * cols).map(|p| [q((p % 7) as f64)]).collect();
+    x[4 * cols + 5] = [q(30000.0)];
+    x[4 * cols + 4] = [q(-5000.0)];
+    let v = vec![[q(0.5)]; x.len()];
+    let m = vec![I16F16::ONE; x.len()];
+    let grid = GridSprings::new(rows, cols, I16F16::ONE).unwrap();
+    let state = State { position: &x, velocity: &v, mass: &m };
+    let mut f = vec![[I16F16::ZERO]; x.len()];
+    let want = grid.assign(&state, &mut f);
+    assert_eq!(want, Err(StepError::Overflow { particle: Some(4 * cols + 4) }));
+    let mut visited = 0;
+    let got = grid.assign_blocks(&state, &mut f, &mut |range, _| {
+        visited = range.end;
+        Ok(())
+    });
+    assert_eq!((got, visited), (want, 4 * cols));
+}
+
+/// `DynSystem` steps the Euler schemes through `step_into` (two copies of the state, forces in
+/// blocks), `System` in place: the same states bit for bit, the same errors, and an error
+/// leaves both unchanged.
+fn dyn_system_steps_like_system<S: Scalar>((): ()) {
+    const ROWS: usize = 3;
+    const COLS: usize = 700;
+    const N: usize = 2 + ROWS * COLS + 1;
+    let (x, v, m, grid, _) = case::<S, 1>(ROWS, COLS, 2, 99);
+    let particles: Vec<Particle<S, 1>> = (0..N)
+        .map(|i| if m[i] == S::ZERO { Particle::pinned(x[i], v[i]) } else { Particle::free(x[i], v[i], m[i]) })
+        .collect::<Result<_, _>>()
+        .unwrap();
+    let array: [Particle<S, 1>; N] = particles.clone().try_into().unwrap();
+    let mut fixed = Box::new(mote::System::new(array, grid).unwrap());
+    let mut dynamic = DynSystem::new(&particles, grid).unwrap();
+    let bits = |p: &[[S; 1]]| -> Vec<u64> { p.iter().map(|c| c[0].to_f64().to_bits()).collect() };
+    let dt = s::<S>(0.125);
+    for step in 0..6 {
+        let (a, b) = if step % 2 == 0 {
+            (fixed.step(&mut ForwardEuler, dt), dynamic.step(&mut ForwardEuler, dt))
+        } else {
+            (fixed.step(&mut SymplecticEuler, dt), dynamic.step(&mut SymplecticEuler, dt))
+        };
+        assert_eq!(a, b, "step {step}");
+        assert_eq!(bits(fixed.positions()), bits(dynamic.positions()), "step {step}");
+        assert_eq!(bits(fixed.velocities()), bits(dynamic.velocities()), "step {step}");
+    }
+    // A state that fails: a huge velocity in the last block (floats: infinite, fixed point:
+    // overflow), with the same error and both states unchanged.
+    let candidates = [f64::MAX, 3.4e38, 32767.0, 127.0];
+    let huge = candidates.into_iter().find_map(|c| S::from_f64(c).filter(|h| h.is_finite())).unwrap();
+    fixed.set_velocity(N - 3, [huge]).unwrap();
+    dynamic.set_velocity(N - 3, [huge]).unwrap();
+    let (px, vx) = (bits(fixed.positions()), bits(fixed.velocities()));
+    let a = fixed.step(&mut ForwardEuler, s(4.0));
+    let b = dynamic.step(&mut ForwardEuler, s(4.0));
+    assert!(a.is_err(), "{a:?}");
+    assert_eq!(a, b);
+    assert_eq!((bits(fixed.positions()), bits(fixed.velocities())), (px.clone(), vx.clone()));
+    assert_eq!((bits(dynamic.positions()), bits(dynamic.velocities())), (px, vx));
+}
+per_scalar!(dyn_system_steps_like_system {
+    f64: f64 => (),
+    f32: f32 => (),
+    q16_16: I16F16 => (),
+    q8_24: I8F24 => (),
+});
+
 /// Q16.16 bits of the grid force, computed with plain integers: the documented formula
 /// `f_c -= k sum(x_c - x_nb) + b sum(v_c - v_nb)` with products rounded half to even.
 fn reference_q16(rows: usize, cols: usize, k: i64, b: i64, x: &[[i32; 2]], v: &[[i32; 2]], f: &mut [[i32; 2]]) {

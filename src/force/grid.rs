@@ -1,6 +1,6 @@
 //! Springs of a structured lattice, computed from the grid's shape instead of a spring list.
 
-use super::{DampingProfile, Derivative, Force, State, half, non_negative, overflow};
+use super::{BlockVisitor, DampingProfile, Derivative, Force, State, half, non_negative, overflow};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
 /// Zero-rest-length damped springs between the 4-neighbours of a `rows` x `cols` grid of
@@ -165,11 +165,27 @@ impl<S: Scalar> GridSprings<S> {
         // across row ends can also raise, the checked row loop below computes the grid again
         // and finds the exact error (or none). Both perform the same operations on the same
         // values, so the result does not depend on the path.
-        if ASSIGN && self.cols >= 2 && !self.flagged_overflows::<D>(kx, bv, x, v, out) {
+        if ASSIGN && self.cols >= 2 && !self.flagged_rows::<D>(kx, bv, x, v, 0..self.rows, out) {
             return Ok(());
         }
-        let rows = x.chunks_exact(width).zip(v.chunks_exact(width));
-        for (i, (out_row, (xr, vr))) in out.chunks_exact_mut(width).zip(rows).enumerate() {
+        self.checked_rows::<D, ASSIGN>(kx, bv, x, v, 0..self.rows, out)
+    }
+
+    /// The stencil on grid rows `rows` (flat components of the grid `x`, `v`) into `out`, which
+    /// holds exactly those rows, with checked operations: the exact first overflow, or none.
+    fn checked_rows<const D: usize, const ASSIGN: bool>(
+        &self,
+        kx: S,
+        bv: S,
+        x: &[S],
+        v: &[S],
+        rows: core::ops::Range<usize>,
+        out: &mut [S],
+    ) -> Result<(), StepError> {
+        let width = self.cols * D;
+        let (xs, vs) = (part(x, rows.start * width..rows.end * width), part(v, rows.start * width..rows.end * width));
+        let row_slices = xs.chunks_exact(width).zip(vs.chunks_exact(width));
+        for (i, (out_row, (xr, vr))) in (rows.start..).zip(out.chunks_exact_mut(width).zip(row_slices)) {
             let row = self.row(kx, bv, x, v, i, (xr, vr));
             if self.cols == 1 {
                 row.nodes::<D, ASSIGN>(out_row, 0, D, (xr, vr), (xr, vr))?;
@@ -207,32 +223,44 @@ impl<S: Scalar> GridSprings<S> {
         Row { kx, bv, x: xr, v: vr, xu, vu, xd, vd, first: self.offset + i * self.cols }
     }
 
-    /// The force of the whole grid (`cols >= 2`), overwriting `out`, with overflow flags;
-    /// `true` if any operation overflowed. The inner rows run as one flat span, one long loop
+    /// The force on grid rows `rows` (`cols >= 2`; flat components of the grid `x`, `v`),
+    /// overwriting `out`, which holds exactly those rows, with overflow flags; `true` if any
+    /// operation overflowed. The inner rows among them run as one flat span, one long loop
     /// (many short row loops spend much of their time in remainders); its left and right
     /// neighbours run across the row ends, so the two end nodes of every inner row are
-    /// computed again afterwards, like those of the first and last rows.
-    fn flagged_overflows<const D: usize>(&self, kx: S, bv: S, x: &[S], v: &[S], out: &mut [S]) -> bool {
+    /// computed again afterwards, like those of the grid's first and last rows.
+    fn flagged_rows<const D: usize>(
+        &self,
+        kx: S,
+        bv: S,
+        x: &[S],
+        v: &[S],
+        rows: core::ops::Range<usize>,
+        out: &mut [S],
+    ) -> bool {
         let width = self.cols * D;
-        let inner = self.rows.saturating_sub(2) * width;
+        let (first, end) = (rows.start.max(1), rows.end.min(self.rows.saturating_sub(1)));
+        let inner = end.saturating_sub(first) * width;
         let mut overflow = false;
         if inner > 0 {
+            let at = first * width;
             let span = |s, from: usize| slice(s, from..from + inner);
-            let ((xc, xl), (xn, xu)) = ((span(x, width), span(x, width - D)), (span(x, width + D), span(x, 0)));
-            let ((vc, vl), (vn, vu)) = ((span(v, width), span(v, width - D)), (span(v, width + D), span(v, 0)));
-            let (xd, vd) = (span(x, 2 * width), span(v, 2 * width));
-            let o = out.get_mut(width..width + inner);
+            let ((xc, xl), (xn, xu)) = ((span(x, at), span(x, at - D)), (span(x, at + D), span(x, at - width)));
+            let ((vc, vl), (vn, vu)) = ((span(v, at), span(v, at - D)), (span(v, at + D), span(v, at - width)));
+            let (xd, vd) = (span(x, at + width), span(v, at + width));
+            let o = out.get_mut((first - rows.start) * width..(first - rows.start) * width + inner);
             if let (Some(o), Some(x), Some(xl), Some(xn), Some(xu), Some(xd)) = (o, xc, xl, xn, xu, xd)
                 && let (Some(v), Some(vl), Some(vn), Some(vu), Some(vd)) = (vc, vl, vn, vu, vd)
             {
-                let row = Row { kx, bv, x, v, xu, vu, xd, vd, first: self.offset + self.cols };
+                let row = Row { kx, bv, x, v, xu, vu, xd, vd, first: self.offset + first * self.cols };
                 overflow |= row.flagged(o, 0, inner, (xl, vl), (xn, vn));
             } else {
                 return true;
             }
         }
-        let rows = x.chunks_exact(width).zip(v.chunks_exact(width));
-        for (i, (out_row, (xr, vr))) in out.chunks_exact_mut(width).zip(rows).enumerate() {
+        let (xs, vs) = (part(x, rows.start * width..rows.end * width), part(v, rows.start * width..rows.end * width));
+        let row_slices = xs.chunks_exact(width).zip(vs.chunks_exact(width));
+        for (i, (out_row, (xr, vr))) in (rows.start..).zip(out.chunks_exact_mut(width).zip(row_slices)) {
             let row = self.row(kx, bv, x, v, i, (xr, vr));
             let last = width - D;
             let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
@@ -244,7 +272,64 @@ impl<S: Scalar> GridSprings<S> {
         }
         overflow
     }
+
+    /// [`Force::assign_blocks`]: blocks of whole rows of about [`BLOCK`] particles (at least
+    /// one row), each computed into the start of `force` as [`assign`](Force::assign) computes
+    /// it; particles outside the grid get zero forces, in blocks of at most `force`'s length.
+    fn assign_rows<const D: usize>(
+        &self,
+        state: &State<'_, S, D>,
+        force: &mut [[S; D]],
+        visit: &mut BlockVisitor<'_, S, D>,
+    ) -> Result<(), StepError> {
+        let range = self.range()?;
+        let n = state.position.len();
+        let missing = StepError::ParticleOutOfRange { particle: range.end.saturating_sub(1) };
+        let x = state.position.get(range.clone()).ok_or(missing)?.as_flattened();
+        let v = state.velocity.get(range.clone()).ok_or(missing)?.as_flattened();
+        if force.len() < n || n < range.end {
+            return Err(missing);
+        }
+        zero_blocks(0..range.start, force, visit)?;
+        let width = self.cols * D;
+        let rows_per_block = (BLOCK / self.cols.max(1)).max(1);
+        let mut row = 0;
+        while row < self.rows && width > 0 {
+            let rows = row..(row + rows_per_block).min(self.rows);
+            let block = force.get_mut(..(rows.end - rows.start) * self.cols).ok_or(missing)?;
+            let out = block.as_flattened_mut();
+            if self.cols < 2 || self.flagged_rows::<D>(self.stiffness, self.damping, x, v, rows.clone(), out) {
+                self.checked_rows::<D, true>(self.stiffness, self.damping, x, v, rows.clone(), out)?;
+            }
+            let first = self.offset + rows.start * self.cols;
+            visit(first..first + block.len(), block)?;
+            row = rows.end;
+        }
+        zero_blocks(range.end..n, force, visit)
+    }
 }
+
+/// Visits particles `range` with zero forces, in blocks of at most `force`'s length.
+fn zero_blocks<S: Scalar, const D: usize>(
+    range: core::ops::Range<usize>,
+    force: &mut [[S; D]],
+    visit: &mut BlockVisitor<'_, S, D>,
+) -> Result<(), StepError> {
+    let mut at = range.start;
+    while at < range.end {
+        let len = (range.end - at).min(force.len());
+        let block = force.get_mut(..len).filter(|b| !b.is_empty());
+        let block = block.ok_or(StepError::ParticleOutOfRange { particle: at })?;
+        block.fill([S::ZERO; D]);
+        visit(at..at + len, block)?;
+        at += len;
+    }
+    Ok(())
+}
+
+/// Particles per block of [`GridSprings`]' [`Force::assign_blocks`]: a block's forces (12 B per
+/// 3D f32 particle) and the state it is used with stay in the core's caches.
+const BLOCK: usize = 2048;
 
 /// `s[r]`, empty when out of range (never, by construction).
 fn part<S>(s: &[S], r: core::ops::Range<usize>) -> &[S] {
@@ -404,6 +489,15 @@ impl<S: Scalar, const D: usize> Force<S, D> for GridSprings<S> {
 
     fn assign(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
         self.apply::<D, true>(self.stiffness, self.damping, state.position, state.velocity, force)
+    }
+
+    fn assign_blocks(
+        &self,
+        state: &State<'_, S, D>,
+        force: &mut [[S; D]],
+        visit: &mut BlockVisitor<'_, S, D>,
+    ) -> Result<(), StepError> {
+        self.assign_rows(state, force, visit)
     }
 
     fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {

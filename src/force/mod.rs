@@ -145,6 +145,44 @@ pub trait Force<S: Scalar, const D: usize> {
         self.accumulate(state, force)
     }
 
+    /// The forces of [`assign`](Self::assign), bit for bit, handed out block by block while
+    /// they are in cache: `visit(range, forces)` is called for consecutive ranges of particles
+    /// that cover `0..n` in order (`n` the state's length), each with the final forces of its
+    /// particles (`forces.len() == range.len()`), which are stored somewhere in the scratch
+    /// buffer `force` (`n` vectors long). [`DynSystem`](crate::DynSystem)'s Euler steps use the
+    /// forces of each block as soon as they are computed. The default assigns every force and
+    /// visits them as one block; [`GridSprings`] visits a few grid rows at a time, reusing the
+    /// start of `force`, so that a large grid's forces never leave the cache.
+    ///
+    /// # Errors
+    ///
+    /// As [`assign`](Self::assign), and the first error `visit` returns (which ends the
+    /// evaluation).
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use mote::{Force, Gravity, State};
+    /// let (x, v, m) = ([[0.0_f32]; 3], [[0.0]; 3], [1.0, 2.0, 0.0]);
+    /// let mut f = [[0.0]; 3];
+    /// let mut seen = Vec::new();
+    /// Gravity::new([-2.0])?.assign_blocks(&State { position: &x, velocity: &v, mass: &m }, &mut f, &mut |r, fb| {
+    ///     seen.push((r, fb.to_vec()));
+    ///     Ok(())
+    /// })?;
+    /// assert_eq!(seen, [(0..3, vec![[-2.0], [-4.0], [0.0]])]);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    fn assign_blocks(
+        &self,
+        state: &State<'_, S, D>,
+        force: &mut [[S; D]],
+        visit: &mut BlockVisitor<'_, S, D>,
+    ) -> Result<(), StepError> {
+        self.assign(state, force)?;
+        visit(0..force.len(), force)
+    }
+
     /// The potential energy of the force at this state; zero for non-conservative forces (drag,
     /// damping), which is the default.
     ///
@@ -267,6 +305,11 @@ impl<S: Scalar, const D: usize> Force<S, D> for () {
     }
 }
 
+/// The visitor of [`Force::assign_blocks`]: called with each block's particle range and
+/// forces; an error ends the evaluation.
+pub type BlockVisitor<'a, S, const D: usize> =
+    dyn FnMut(core::ops::Range<usize>, &[[S; D]]) -> Result<(), StepError> + 'a;
+
 /// Implements `Force` by delegating every method to `$inner` (an expression of `self`).
 macro_rules! delegate_force {
     ($self:ident => $inner:expr) => {
@@ -279,6 +322,14 @@ macro_rules! delegate_force {
         #[inline(always)]
         fn assign(&$self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
             $inner.assign(state, force)
+        }
+        fn assign_blocks(
+            &$self,
+            state: &State<'_, S, D>,
+            force: &mut [[S; D]],
+            visit: &mut BlockVisitor<'_, S, D>,
+        ) -> Result<(), StepError> {
+            $inner.assign_blocks(state, force, visit)
         }
         fn potential_energy(&$self, state: &State<'_, S, D>) -> Result<S, StepError> {
             $inner.potential_energy(state)

@@ -1,6 +1,6 @@
 //! Forward (explicit) Euler, the left-rectangle rule.
 
-use super::{Integrator, Workspace, buffers, evaluate};
+use super::{Integrator, NextState, Workspace, buffers, evaluate, next_buffers};
 use crate::vector::{add_scaled, add_scaled_flagged, all_finite, finiteness_key, is_finite};
 use crate::{Force, Scalar, StepError};
 
@@ -40,6 +40,17 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ForwardEuler {
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {
         euler::<S, D, F, false>(ws, forces, dt)
+    }
+
+    const WRITES_NEXT: bool = true;
+
+    fn step_into<F: Force<S, D> + ?Sized>(
+        &mut self,
+        next: NextState<'_, S, D>,
+        forces: &F,
+        dt: S,
+    ) -> Result<(), StepError> {
+        euler_into::<S, D, F, false>(next, forces, dt)
     }
 }
 
@@ -102,6 +113,92 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
     }
     Ok(())
 }
+
+/// [`euler`] into separate buffers: block by block as the force hands them out
+/// ([`Force::assign_blocks`]), one pass computes, checks and writes the new state into
+/// `next_position` and `next_velocity` while the block's forces are in cache (the same
+/// operations on the same values, so bit-identical results), and nothing is copied back: the
+/// system swaps the buffers. On an error the current state has not been written.
+pub(crate) fn euler_into<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SYMPLECTIC: bool>(
+    next: NextState<'_, S, D>,
+    forces: &F,
+    dt: S,
+) -> Result<(), StepError> {
+    let NextState { position, velocity, mass, inv_mass, next_position, next_velocity, scratch } = next;
+    let n = position.len();
+    let [f] = buffers::<S, D, 1>(scratch, n)?;
+    let [next_position, next_velocity] = next_buffers(n, next_position, next_velocity)?;
+    let (mut finite, mut key, mut overflow, mut done) = (true, 0, false, 0);
+    let state = crate::State { position, velocity, mass };
+    forces.assign_blocks(&state, f, &mut |range, block| {
+        // The blocks must cover 0..n in order, each with its forces.
+        let gap = StepError::ParticleOutOfRange { particle: done };
+        if range.start != done || range.len() != block.len() {
+            return Err(gap);
+        }
+        let (x, v) = (position.get(range.clone()).ok_or(gap)?, velocity.get(range.clone()).ok_or(gap)?);
+        let w = inv_mass.get(range.clone()).ok_or(gap)?;
+        let to_x = next_position.get_mut(range.clone()).ok_or(gap)?;
+        let to_v = next_velocity.get_mut(range.clone()).ok_or(gap)?;
+        // Local flags (the captured ones are written once per block), so that the loop
+        // keeps them in registers and vectorises.
+        let (ok, k, o) = update_block::<S, D, SYMPLECTIC>(range.start, (x, v, w, block), (to_x, to_v), dt)?;
+        finite &= ok;
+        key = key.max(k);
+        overflow |= o;
+        done = range.end;
+        Ok(())
+    })?;
+    if done != n {
+        return Err(StepError::ParticleOutOfRange { particle: done });
+    }
+    if overflow {
+        return Err(overflow_error::<S, D, F, SYMPLECTIC>(forces, position, velocity, mass, inv_mass, f, dt));
+    }
+    if !finite || key >= S::NON_FINITE_KEY {
+        let particle = first_bad::<S, D, SYMPLECTIC>(next_velocity, position, velocity, dt).unwrap_or(0);
+        return Err(StepError::NonFinite { particle });
+    }
+    Ok(())
+}
+
+/// The new state of one block of particles (from `first`) into `to_x` and `to_v`: the
+/// operations of [`euler`]'s pass 1 and commit, with the block's finiteness, finiteness key and
+/// overflow flag (or, on 32-bit Arm, the first overflow).
+#[inline(always)]
+fn update_block<S: Scalar, const D: usize, const SYMPLECTIC: bool>(
+    first: usize,
+    (x, v, w, f): Block<'_, S, D>,
+    (to_x, to_v): (&mut [[S; D]], &mut [[S; D]]),
+    dt: S,
+) -> Result<(bool, u32, bool), StepError> {
+    let (mut finite, mut key, mut overflow) = (true, 0, false);
+    let out = to_x.iter_mut().zip(to_v.iter_mut());
+    for (i, ((to_x, to_v), (((x, v), &w), fi))) in (first..).zip(out.zip(x.iter().zip(v).zip(w).zip(f))) {
+        let (nv, nx) = if EARLY_EXIT {
+            let h = dt.checked_mul(w).ok_or(overflow_at(i))?;
+            let nv = add_scaled(*v, h, *fi).ok_or(overflow_at(i))?;
+            (nv, add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v }).ok_or(overflow_at(i))?)
+        } else {
+            let (h, a) = dt.overflowing_mul(w);
+            let (nv, b) = add_scaled_flagged(*v, h, *fi);
+            let (nx, c) = add_scaled_flagged(*x, dt, if SYMPLECTIC { nv } else { *v });
+            overflow |= a | b | c;
+            (nv, nx)
+        };
+        if EARLY_EXIT {
+            finite &= all_finite(&nv) & all_finite(&nx);
+        } else {
+            key = key.max(finiteness_key(&nv)).max(finiteness_key(&nx));
+        }
+        *to_x = nx;
+        *to_v = nv;
+    }
+    Ok((finite, key, overflow))
+}
+
+/// One block's positions, velocities, inverse masses and forces.
+type Block<'a, S, const D: usize> = (&'a [[S; D]], &'a [[S; D]], &'a [S], &'a [[S; D]]);
 
 /// Whether pass 1 returns at the first overflow (checked operations) instead of carrying
 /// overflow flags, and checks finiteness with a boolean instead of the maximum of

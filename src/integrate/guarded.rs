@@ -1,6 +1,6 @@
 //! An integrator wrapper that refuses time steps above a stability limit.
 
-use super::{Integrator, Workspace};
+use super::{Integrator, NextState, Workspace};
 use crate::{Force, Scalar, StepError};
 
 /// Wraps an integrator and rejects any step with `dt > max_dt` with
@@ -45,5 +45,19 @@ impl<S: Scalar, const D: usize, I: Integrator<S, D>> Integrator<S, D> for Guarde
             return Err(StepError::TimeStepTooLarge);
         }
         self.integrator.step(ws, forces, dt)
+    }
+
+    const WRITES_NEXT: bool = I::WRITES_NEXT;
+
+    fn step_into<F: Force<S, D> + ?Sized>(
+        &mut self,
+        next: NextState<'_, S, D>,
+        forces: &F,
+        dt: S,
+    ) -> Result<(), StepError> {
+        if dt > self.max_dt {
+            return Err(StepError::TimeStepTooLarge);
+        }
+        self.integrator.step_into(next, forces, dt)
     }
 }

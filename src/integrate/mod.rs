@@ -45,6 +45,30 @@ pub struct Workspace<'a, S, const D: usize> {
     pub scratch: &'a mut [[S; D]],
 }
 
+/// The state an integrator reads and the buffers it writes the next state into, for systems
+/// that keep two copies of the state ([`DynSystem`](crate::DynSystem)). A step through
+/// [`Integrator::step_into`] writes every new position and velocity into `next_position` and
+/// `next_velocity` and never writes the current state; the system swaps the two copies when
+/// the step succeeds, so a step needs no pass that copies the new state back. All
+/// per-particle slices have the same length `n`; `scratch` as in [`Workspace`].
+#[derive(Debug)]
+pub struct NextState<'a, S, const D: usize> {
+    /// Current positions (read only).
+    pub position: &'a [[S; D]],
+    /// Current velocities (read only).
+    pub velocity: &'a [[S; D]],
+    /// Masses (zero for pinned particles).
+    pub mass: &'a [S],
+    /// Inverse masses (zero for pinned particles).
+    pub inv_mass: &'a [S],
+    /// Receives the new positions; its contents on entry are unspecified.
+    pub next_position: &'a mut [[S; D]],
+    /// Receives the new velocities; its contents on entry are unspecified.
+    pub next_velocity: &'a mut [[S; D]],
+    /// Scratch buffers.
+    pub scratch: &'a mut [[S; D]],
+}
+
 /// A time-stepping scheme.
 ///
 /// # Examples
@@ -80,6 +104,49 @@ pub trait Integrator<S: Scalar, const D: usize> {
     /// on fixed-point overflow, [`StepError::ScratchTooSmall`] when `scratch` is short, and any
     /// error of the force. On error the state is unchanged.
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError>;
+
+    /// `true` when [`step_into`](Self::step_into) is the faster way to step a system that keeps
+    /// two copies of its state: [`DynSystem`](crate::DynSystem) then steps through it, and
+    /// otherwise in place through [`step`](Self::step). Both give bit-identical results.
+    const WRITES_NEXT: bool = false;
+
+    /// Advances the state of `next` by `dt` into its `next_*` buffers, leaving the current
+    /// state unwritten. The default copies the current state into the `next_*` buffers and
+    /// steps them in place with [`step`](Self::step); schemes with
+    /// [`WRITES_NEXT`](Self::WRITES_NEXT) write the new state directly.
+    ///
+    /// # Errors
+    ///
+    /// As [`step`](Self::step), and [`StepError::ScratchTooSmall`] when a `next_*` buffer is
+    /// shorter than the state. On error the current state is unchanged and the `next_*`
+    /// buffers hold unspecified values.
+    fn step_into<F: Force<S, D> + ?Sized>(
+        &mut self,
+        next: NextState<'_, S, D>,
+        forces: &F,
+        dt: S,
+    ) -> Result<(), StepError> {
+        let NextState { position, velocity, mass, inv_mass, next_position, next_velocity, scratch } = next;
+        let [next_position, next_velocity] = next_buffers(position.len(), next_position, next_velocity)?;
+        next_position.iter_mut().zip(position).for_each(|(to, from)| *to = *from);
+        next_velocity.iter_mut().zip(velocity).for_each(|(to, from)| *to = *from);
+        let ws = Workspace { position: next_position, velocity: next_velocity, mass, inv_mass, scratch };
+        self.step(ws, forces, dt)
+    }
+}
+
+/// The first `n` vectors of both `next_*` buffers, or [`StepError::ScratchTooSmall`] (the two
+/// buffers counted as scratch buffers) when one is shorter.
+pub(crate) fn next_buffers<'s, S, const D: usize>(
+    n: usize,
+    next_position: &'s mut [[S; D]],
+    next_velocity: &'s mut [[S; D]],
+) -> Result<[&'s mut [[S; D]]; 2], StepError> {
+    let available = usize::from(next_position.len() >= n) + usize::from(next_velocity.len() >= n);
+    let short = StepError::ScratchTooSmall { needed: 2, available };
+    let x = next_position.get_mut(..n).ok_or(short)?;
+    let v = next_velocity.get_mut(..n).ok_or(short)?;
+    Ok([x, v])
 }
 
 /// Splits the first `count` buffers of `n` vectors off `scratch`.

@@ -1,7 +1,7 @@
 //! Symplectic (semi-implicit) Euler.
 
-use super::forward_euler::euler;
-use super::{Integrator, Workspace};
+use super::forward_euler::{euler, euler_into};
+use super::{Integrator, NextState, Workspace};
 use crate::{Force, Scalar, StepError};
 
 /// Symplectic Euler: the velocity first, then the position with the new velocity.
@@ -38,5 +38,16 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for SymplecticEuler {
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {
         euler::<S, D, F, true>(ws, forces, dt)
+    }
+
+    const WRITES_NEXT: bool = true;
+
+    fn step_into<F: Force<S, D> + ?Sized>(
+        &mut self,
+        next: NextState<'_, S, D>,
+        forces: &F,
+        dt: S,
+    ) -> Result<(), StepError> {
+        euler_into::<S, D, F, true>(next, forces, dt)
     }
 }
