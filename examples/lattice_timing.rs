@@ -22,6 +22,8 @@ use std::time::Instant;
 fn run<S: Scalar, F: Force<S, 3>>(c: usize, steps: usize, forces: F) -> Result<(f64, f64), mote::StepError> {
     let mut sys = DynSystem::new(&lattice_particles::<S>(c), forces).map_err(|_| mote::StepError::InvalidTimeStep)?;
     let dt = S::from_f64(0.01).ok_or(mote::StepError::InvalidTimeStep)?;
+    // Allocated before the clock starts, as the C++ programs allocate theirs.
+    sys.reserve::<ForwardEuler>();
     let t0 = Instant::now();
     for _ in 0..steps {
         sys.step(&mut ForwardEuler, dt)?;

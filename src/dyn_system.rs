@@ -11,7 +11,14 @@ use crate::{AdvanceError, ConfigError, Force, Particle, Scalar, State, StepError
 
 /// `n` particles in `D` dimensions, `n` chosen at run time: the same kernels and methods as
 /// [`System`](crate::System), with `Vec` storage. Scratch memory grows on the first step with an
-/// integrator that needs more; later steps allocate nothing.
+/// integrator that needs more (or in [`reserve`](Self::reserve)); later steps allocate nothing.
+///
+/// The Euler schemes ([`Integrator::WRITES_NEXT`]) step a `DynSystem` through
+/// [`Integrator::step_into`]: the system keeps a second copy of its positions and velocities
+/// (2 `D`-vectors more per particle), the step writes the new state there while the forces of
+/// each block are in cache ([`Force::assign_blocks`]), and the two copies are swapped, so
+/// that no pass copies the new state back. The results are bit for bit those of
+/// [`System`](crate::System)'s in-place step.
 ///
 /// # Examples
 ///
@@ -76,12 +83,7 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             let (ws, forces) = self.workspace(I::SCRATCH);
             return integrator.step(ws, forces, dt);
         }
-        let n = self.position.len();
-        if self.next_position.len() < n || self.next_velocity.len() < n {
-            self.next_position.resize(n, [S::ZERO; D]);
-            self.next_velocity.resize(n, [S::ZERO; D]);
-        }
-        self.grow_scratch(I::SCRATCH);
+        self.reserve::<I>();
         let next = NextState {
             position: &self.position,
             velocity: &self.velocity,
@@ -108,6 +110,29 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             scratch: &mut self.scratch,
         };
         (ws, &self.forces)
+    }
+
+    /// Allocates now the memory that steps with integrator `I` need (scratch buffers, and the
+    /// second copy of the state for [`WRITES_NEXT`](Integrator::WRITES_NEXT) integrators), so
+    /// that no step allocates; otherwise the first step allocates it.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use mote::{DynSystem, ForwardEuler, Gravity, Particle};
+    /// let mut sys = DynSystem::new(&[Particle::free([0.0_f32], [0.0], 1.0)?], Gravity::new([-1.0])?)?;
+    /// sys.reserve::<ForwardEuler>();
+    /// sys.step(&mut ForwardEuler, 0.5)?; // allocates nothing
+    /// assert_eq!(sys.velocity(0), Some([-0.5]));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn reserve<I: Integrator<S, D>>(&mut self) {
+        let n = self.position.len();
+        if I::WRITES_NEXT && (self.next_position.len() < n || self.next_velocity.len() < n) {
+            self.next_position.resize(n, [S::ZERO; D]);
+            self.next_velocity.resize(n, [S::ZERO; D]);
+        }
+        self.grow_scratch(I::SCRATCH);
     }
 
     /// Grows the scratch memory to at least `buffers` buffers.

@@ -451,3 +451,81 @@ mod properties {
         }
     }
 }
+
+/// The default `step_into` (copy, then step in place) gives the bits of `step`, and reports
+/// short `next_*` buffers.
+#[test]
+fn default_step_into_is_step() {
+    use mote::{Integrator, NextState, Rk4, Workspace};
+    let (x, v, m, grid, _) = case::<f64, 3>(7, 5, 2, 17);
+    let w: Vec<f64> = m.iter().map(|&m| if m == 0.0 { 0.0 } else { 1.0 / m }).collect();
+    let (mut px, mut pv, mut scratch) = (x.clone(), v.clone(), vec![[0.0; 3]; 5 * x.len()]);
+    let ws = Workspace { position: &mut px, velocity: &mut pv, mass: &m, inv_mass: &w, scratch: &mut scratch };
+    Rk4.step(ws, &grid, 0.05).unwrap();
+    let (mut nx, mut nv) = (vec![[9.0; 3]; x.len()], vec![[9.0; 3]; x.len()]);
+    macro_rules! next {
+        ($nx:expr, $nv:expr, $scratch:expr) => {
+            NextState {
+                position: &x,
+                velocity: &v,
+                mass: &m,
+                inv_mass: &w,
+                next_position: $nx,
+                next_velocity: $nv,
+                scratch: $scratch,
+            }
+        };
+    }
+    Rk4.step_into(next!(&mut nx, &mut nv, &mut scratch), &grid, 0.05).unwrap();
+    assert_eq!((nx.clone(), nv.clone()), (px, pv));
+    let mut short = vec![[0.0; 3]; x.len() - 1];
+    let err = Rk4.step_into(next!(&mut short, &mut nv, &mut scratch), &grid, 0.05);
+    assert_eq!(err, Err(StepError::ScratchTooSmall { needed: 2, available: 1 }));
+    let err = ForwardEuler.step_into(next!(&mut nx, &mut short, &mut scratch), &grid, 0.05);
+    assert_eq!(err, Err(StepError::ScratchTooSmall { needed: 2, available: 1 }));
+}
+
+/// A force whose `assign_blocks` skips particles cannot leave stale values in the new state:
+/// the Euler step into separate buffers fails, and the system keeps its state.
+#[test]
+fn blocks_that_skip_particles_are_an_error() {
+    struct Skipping;
+    impl Force<f64, 1> for Skipping {
+        fn accumulate(&self, _: &State<'_, f64, 1>, _: &mut [[f64; 1]]) -> Result<(), StepError> {
+            Ok(())
+        }
+        fn assign_blocks(
+            &self,
+            state: &State<'_, f64, 1>,
+            force: &mut [[f64; 1]],
+            visit: &mut mote::BlockVisitor<'_, f64, 1>,
+        ) -> Result<(), StepError> {
+            self.assign(state, force)?;
+            let n = force.len();
+            visit(0..1, &force[..1])?;
+            visit(2..n, &force[2..])
+        }
+    }
+    struct Short;
+    impl Force<f64, 1> for Short {
+        fn accumulate(&self, _: &State<'_, f64, 1>, _: &mut [[f64; 1]]) -> Result<(), StepError> {
+            Ok(())
+        }
+        fn assign_blocks(
+            &self,
+            state: &State<'_, f64, 1>,
+            force: &mut [[f64; 1]],
+            visit: &mut mote::BlockVisitor<'_, f64, 1>,
+        ) -> Result<(), StepError> {
+            self.assign(state, force)?;
+            visit(0..2, &force[..2])
+        }
+    }
+    let particles = [Particle::free([1.0], [2.0], 1.0).unwrap(); 4];
+    let mut sys = DynSystem::new(&particles, Skipping).unwrap();
+    assert_eq!(sys.step(&mut ForwardEuler, 0.5), Err(StepError::ParticleOutOfRange { particle: 1 }));
+    assert_eq!(sys.positions(), &[[1.0]; 4]);
+    let mut sys = DynSystem::new(&particles, Short).unwrap();
+    assert_eq!(sys.step(&mut SymplecticEuler, 0.5), Err(StepError::ParticleOutOfRange { particle: 2 }));
+    assert_eq!(sys.velocities(), &[[2.0]; 4]);
+}

@@ -107,3 +107,34 @@ fn fixed_size_systems_allocate_nothing() {
 fn the_counter_counts() {
     assert_eq!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 10]))), 1);
 }
+
+/// `DynSystem::reserve` allocates what an integrator's steps need (for the Euler schemes, the
+/// second copy of the state), so that no later step allocates; without it, only the first
+/// step does.
+#[test]
+fn reserved_dyn_systems_allocate_nothing_when_stepping() {
+    fn steps<I: Integrator<f32, 3>>(mut integrator: I, reserve: bool) -> (usize, usize) {
+        let particles: Vec<Particle<f32, 3>> =
+            (0..64).map(|i| Particle::free([i as f32 * 0.1, 0.0, 0.0], [0.0; 3], 1.0).unwrap()).collect();
+        let grid = mote::GridSprings::new(8, 8, 1.0_f32).unwrap().with_damping(0.2).unwrap();
+        let mut sys = mote::DynSystem::new(&particles, grid).unwrap();
+        if reserve {
+            sys.reserve::<I>();
+        }
+        let first = allocations_during(|| sys.step(&mut integrator, 0.01).unwrap());
+        let later = allocations_during(|| {
+            for _ in 0..20 {
+                sys.step(&mut integrator, 0.01).unwrap();
+            }
+        });
+        (first, later)
+    }
+    assert_eq!(steps(ForwardEuler, true), (0, 0));
+    assert_eq!(steps(SymplecticEuler, true), (0, 0));
+    assert_eq!(steps(Rk4, true), (0, 0));
+    // Scratch and the two state copies, each one over-aligned `Vec`, on the first step.
+    let (first, later) = steps(ForwardEuler, false);
+    assert!(first >= 3 && later == 0, "{first} {later}");
+    let (first, later) = steps(Rk4, false);
+    assert!(first >= 1 && later == 0, "{first} {later}");
+}
