@@ -37,6 +37,8 @@ pub struct DynSystem<S, F, const D: usize> {
     velocity: LineAligned<[S; D]>,
     mass: LineAligned<S>,
     inv_mass: LineAligned<S>,
+    /// `inv_mass`, each repeated `D` times (for [`Force::fused_euler`]).
+    inv_mass_components: LineAligned<[S; D]>,
     forces: F,
     scratch: LineAligned<[S; D]>,
     /// The second copy of the state, which integrators with
@@ -64,6 +66,7 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             position: particles.iter().map(|p| p.position).collect(),
             velocity: particles.iter().map(|p| p.velocity).collect(),
             mass: particles.iter().map(|p| p.mass).collect(),
+            inv_mass_components: inv_mass.iter().map(|&w| [w; D]).collect(),
             inv_mass: LineAligned::new(&inv_mass),
             forces,
             scratch: LineAligned::new(&[]),
@@ -89,6 +92,7 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             velocity: &self.velocity,
             mass: &self.mass,
             inv_mass: &self.inv_mass,
+            inv_mass_components: &self.inv_mass_components,
             next_position: &mut self.next_position,
             next_velocity: &mut self.next_velocity,
             scratch: &mut self.scratch,

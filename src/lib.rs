@@ -65,7 +65,8 @@ pub use diagnostics::Diagnostics;
 pub use dyn_system::DynSystem;
 pub use error::{AdvanceError, ConfigError, Parameter, StepError};
 pub use force::{
-    AnchorSpring, BlockVisitor, DampingProfile, Derivative, Drag, Element, Force, Gravity, GridSprings, Spring, State,
+    AnchorSpring, BlockVisitor, DampingProfile, Derivative, Drag, Element, EulerStep, Force, Gravity, GridSprings,
+    Spring, State,
 };
 pub use integrate::{
     BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, Rk4, SolverSettings,

@@ -459,6 +459,7 @@ fn default_step_into_is_step() {
     use mote::{Integrator, NextState, Rk4, Workspace};
     let (x, v, m, grid, _) = case::<f64, 3>(7, 5, 2, 17);
     let w: Vec<f64> = m.iter().map(|&m| if m == 0.0 { 0.0 } else { 1.0 / m }).collect();
+    let wc: Vec<[f64; 3]> = w.iter().map(|&w| [w; 3]).collect();
     let (mut px, mut pv, mut scratch) = (x.clone(), v.clone(), vec![[0.0; 3]; 5 * x.len()]);
     let ws = Workspace { position: &mut px, velocity: &mut pv, mass: &m, inv_mass: &w, scratch: &mut scratch };
     Rk4.step(ws, &grid, 0.05).unwrap();
@@ -470,6 +471,7 @@ fn default_step_into_is_step() {
                 velocity: &v,
                 mass: &m,
                 inv_mass: &w,
+                inv_mass_components: &wc,
                 next_position: $nx,
                 next_velocity: $nv,
                 scratch: $scratch,
@@ -529,3 +531,71 @@ fn blocks_that_skip_particles_are_an_error() {
     assert_eq!(sys.step(&mut SymplecticEuler, 0.5), Err(StepError::ParticleOutOfRange { particle: 2 }));
     assert_eq!(sys.velocities(), &[[2.0]; 4]);
 }
+
+/// The grid's fused Euler step returns `true` on ordinary states and writes the bits of the
+/// step from `assign`'s forces, for every shape (one column has no fused step) and offset, both
+/// schemes; on a state where an operation overflows it returns `false`.
+fn fused_euler_is_the_step<S: Scalar>((): ()) {
+    let bits = |f: &[[S; 3]]| -> Vec<[u64; 3]> { f.iter().map(|p| to_f64(*p).map(f64::to_bits)).collect() };
+    let dt = s::<S>(0.0625);
+    for (rows, cols) in SHAPES.into_iter().chain([(41, 41), (3, 1000), (4, 2)]) {
+        for offset in [0, 2] {
+            for symplectic in [false, true] {
+                let (x, v, m, grid, _) = case::<S, 3>(rows, cols, offset, 21 + rows as u64 * 5 + cols as u64);
+                let state = State { position: &x, velocity: &v, mass: &m };
+                let w: Vec<[S; 3]> = m.iter().map(|&m| [if m == S::ZERO { S::ZERO } else { S::ONE }; 3]).collect();
+                let mut f = vec![[S::ZERO; 3]; x.len()];
+                grid.assign(&state, &mut f).unwrap();
+                let (mut want_x, mut want_v) = (x.clone(), v.clone());
+                for i in 0..x.len() {
+                    for d in 0..3 {
+                        let h = dt.checked_mul(w[i][d]).unwrap();
+                        want_v[i][d] = v[i][d].checked_add(h.checked_mul(f[i][d]).unwrap()).unwrap();
+                        let s = if symplectic { want_v[i][d] } else { v[i][d] };
+                        want_x[i][d] = x[i][d].checked_add(dt.checked_mul(s).unwrap()).unwrap();
+                    }
+                }
+                let (mut nx, mut nv, mut scratch) = (vec![[S::ONE; 3]; x.len()], vec![[S::ONE; 3]; x.len()], f.clone());
+                let step = mote::EulerStep {
+                    inv_mass: &w,
+                    dt,
+                    symplectic,
+                    next_position: &mut nx,
+                    next_velocity: &mut nv,
+                    scratch: &mut scratch,
+                };
+                let fused = grid.fused_euler(&state, step);
+                let case = format!("{rows}x{cols}+{offset} symplectic {symplectic}");
+                assert_eq!(fused, cols >= 2, "{case}");
+                if fused {
+                    assert_eq!((bits(&nx), bits(&nv)), (bits(&want_x), bits(&want_v)), "{case}");
+                }
+            }
+        }
+    }
+    // Q16.16 and Q8.24: a velocity at the top of the range overflows x + dt v: `false`.
+    let (x, mut v, m, grid, _) = case::<S, 3>(5, 5, 0, 1);
+    v[12][0] = [32767.0, 127.0].into_iter().find_map(S::from_f64).unwrap_or(S::ONE);
+    if S::from_f64(1e6).is_none() {
+        let state = State { position: &x, velocity: &v, mass: &m };
+        let w = vec![[S::ONE; 3]; x.len()];
+        let (mut nx, mut nv, mut f) = (x.clone(), v.clone(), x.clone());
+        let step = mote::EulerStep {
+            inv_mass: &w,
+            dt: s(1.5),
+            symplectic: false,
+            next_position: &mut nx,
+            next_velocity: &mut nv,
+            scratch: &mut f,
+        };
+        let fits = v[12][0].checked_mul(s(1.5)).and_then(|p| x[12][0].checked_add(p)).is_some();
+        assert!(!fits);
+        assert_eq!(grid.fused_euler(&state, step), fits);
+    }
+}
+per_scalar!(fused_euler_is_the_step {
+    f64: f64 => (),
+    f32: f32 => (),
+    q16_16: I16F16 => (),
+    q8_24: I8F24 => (),
+});

@@ -1,6 +1,7 @@
 //! Springs of a structured lattice, computed from the grid's shape instead of a spring list.
 
-use super::{BlockVisitor, DampingProfile, Derivative, Force, State, half, non_negative, overflow};
+use super::{BlockVisitor, DampingProfile, Derivative, EulerStep, Force, State, half, non_negative, overflow};
+use crate::integrate::{euler_component, euler_span};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
 /// Zero-rest-length damped springs between the 4-neighbours of a `rows` x `cols` grid of
@@ -309,6 +310,114 @@ impl<S: Scalar> GridSprings<S> {
     }
 }
 
+impl<S: Scalar> GridSprings<S> {
+    /// [`Force::fused_euler`]: the inner rows as one flat span that computes each force
+    /// component and at once the new velocity and position; then, through `scratch`, the end
+    /// nodes of every row (which the span gets wrong, its neighbours running across the row
+    /// ends) and the whole first and last rows; particles outside the grid with zero force.
+    /// `false` on any flag (also a false alarm of the span's wrong end values).
+    fn fused<const D: usize, const SYMPLECTIC: bool>(
+        &self,
+        state: &State<'_, S, D>,
+        step: EulerStep<'_, S, D>,
+    ) -> bool {
+        let Ok(range) = self.range() else { return false };
+        let n = state.position.len();
+        let EulerStep { inv_mass, dt, next_position, next_velocity, scratch, .. } = step;
+        let lengths = [state.velocity.len(), inv_mass.len(), next_position.len(), next_velocity.len(), scratch.len()];
+        if self.cols < 2 || range.end > n || lengths.iter().any(|&l| l < n) {
+            return false;
+        }
+        let (a, b, total) = (range.start * D, range.end * D, n * D);
+        let (x, v) = (state.position.as_flattened(), state.velocity.as_flattened());
+        let w = inv_mass.as_flattened();
+        let (nx, nv, f) =
+            (next_position.as_flattened_mut(), next_velocity.as_flattened_mut(), scratch.as_flattened_mut());
+        let (mut key, mut overflow) = (0, false);
+        // Outside the grid: zero forces.
+        for r in [0..a, b..total] {
+            let zeros = f.get_mut(r.clone()).unwrap_or(&mut []);
+            zeros.fill(S::ZERO);
+            let parts = (part(x, r.clone()), part(v, r.clone()), part(w, r.clone()), &*zeros);
+            let (k, o) = euler_span::<S, SYMPLECTIC>(parts, (part_mut(nx, r.clone()), part_mut(nv, r)), dt);
+            key = key.max(k);
+            overflow |= o;
+        }
+        let (kx, bv) = (self.stiffness, self.damping);
+        let (xg, vg, wg) = (part(x, a..b), part(v, a..b), part(w, a..b));
+        let (nxg, nvg, fg) = (part_mut(nx, a..b), part_mut(nv, a..b), part_mut(f, a..b));
+        let width = self.cols * D;
+        let inner = self.rows.saturating_sub(2) * width;
+        if inner > 0 {
+            let span = |s, from: usize| slice(s, from..from + inner);
+            let ((xc, xl), (xn, xu)) = ((span(xg, width), span(xg, width - D)), (span(xg, width + D), span(xg, 0)));
+            let ((vc, vl), (vn, vu)) = ((span(vg, width), span(vg, width - D)), (span(vg, width + D), span(vg, 0)));
+            let (xd, vd, ws) = (span(xg, 2 * width), span(vg, 2 * width), span(wg, width));
+            let (Some(x), Some(xl), Some(xn), Some(xu), Some(xd)) = (xc, xl, xn, xu, xd) else { return false };
+            let (Some(v), Some(vl), Some(vn), Some(vu), Some(vd), Some(ws)) = (vc, vl, vn, vu, vd, ws) else {
+                return false;
+            };
+            let row = Row { kx, bv, x, v, xu, vu, xd, vd, first: self.offset + self.cols };
+            let out = (part_mut(nxg, width..width + inner), part_mut(nvg, width..width + inner));
+            let (k, o) = row.flagged_euler::<SYMPLECTIC>((xl, vl), (xn, vn), ws, out, dt);
+            key = key.max(k);
+            overflow |= o;
+        }
+        let last = width - D;
+        for i in 0..self.rows {
+            let r = i * width..(i + 1) * width;
+            let (xr, vr, fr) = (part(xg, r.clone()), part(vg, r.clone()), part_mut(fg, r.clone()));
+            let row = self.row(kx, bv, xg, vg, i, (xr, vr));
+            let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
+            let whole = i == 0 || i + 1 == self.rows;
+            overflow |= row.flagged(fr, 0, D, (xr, vr), from(D));
+            if whole {
+                overflow |= row.flagged(fr, D, last - D, (xr, vr), from(2 * D));
+            }
+            overflow |= row.flagged(fr, last, D, from(last - D), from(last));
+            let (wr, nxr, nvr) = (part(wg, r.clone()), part_mut(nxg, r.clone()), part_mut(nvg, r));
+            if whole {
+                let (k, o) = euler_span::<S, SYMPLECTIC>((xr, vr, wr, fr), (nxr, nvr), dt);
+                key = key.max(k);
+                overflow |= o;
+                continue;
+            }
+            // The two end nodes, as fixed-size arrays (unrolled, no loop).
+            let firsts = (xr.first_chunk::<D>(), vr.first_chunk::<D>(), wr.first_chunk::<D>(), fr.first_chunk::<D>());
+            let lasts = (xr.last_chunk::<D>(), vr.last_chunk::<D>(), wr.last_chunk::<D>(), fr.last_chunk::<D>());
+            let (Some(x0), Some(v0), Some(w0), Some(f0)) = firsts else { return false };
+            let (Some(x1), Some(v1), Some(w1), Some(f1)) = lasts else { return false };
+            let (Some(nx0), Some(nv0)) = (nxr.first_chunk_mut::<D>(), nvr.first_chunk_mut::<D>()) else { return false };
+            let (k, o) = euler_node::<S, D, SYMPLECTIC>((x0, v0, w0, f0), (nx0, nv0), dt);
+            key = key.max(k);
+            overflow |= o;
+            let (Some(nx1), Some(nv1)) = (nxr.last_chunk_mut::<D>(), nvr.last_chunk_mut::<D>()) else { return false };
+            let (k, o) = euler_node::<S, D, SYMPLECTIC>((x1, v1, w1, f1), (nx1, nv1), dt);
+            key = key.max(k);
+            overflow |= o;
+        }
+        !overflow && key < S::NON_FINITE_KEY
+    }
+}
+
+/// [`euler_component`] on one node's `D` components (arrays, so unrolled), with the
+/// finiteness key maximum and the overflow flag.
+#[inline(always)]
+fn euler_node<S: Scalar, const D: usize, const SYMPLECTIC: bool>(
+    (x, v, w, f): (&[S; D], &[S; D], &[S; D], &[S; D]),
+    (nx, nv): (&mut [S; D], &mut [S; D]),
+    dt: S,
+) -> (u32, bool) {
+    let (mut key, mut overflow) = (0, false);
+    for d in 0..D {
+        let (a, b, o) = euler_component::<S, SYMPLECTIC>(x[d], v[d], w[d], f[d], dt);
+        key = key.max(a.finiteness_key()).max(b.finiteness_key());
+        overflow |= o;
+        (nx[d], nv[d]) = (a, b);
+    }
+    (key, overflow)
+}
+
 /// Visits particles `range` with zero forces, in blocks of at most `force`'s length.
 fn zero_blocks<S: Scalar, const D: usize>(
     range: core::ops::Range<usize>,
@@ -334,6 +443,11 @@ const BLOCK: usize = 2048;
 /// `s[r]`, empty when out of range (never, by construction).
 fn part<S>(s: &[S], r: core::ops::Range<usize>) -> &[S] {
     s.get(r).unwrap_or(&[])
+}
+
+/// `s[r]`, mutable, empty when out of range (never, by construction).
+fn part_mut<S>(s: &mut [S], r: core::ops::Range<usize>) -> &mut [S] {
+    s.get_mut(r).unwrap_or(&mut [])
 }
 
 /// `s[r]`, if in range.
@@ -452,6 +566,39 @@ impl<S: Scalar> Row<'_, S> {
     }
 }
 
+impl<S: Scalar> Row<'_, S> {
+    /// [`flagged`](Self::flagged) on the whole row slices (from component 0) fused with an
+    /// Euler step: each force component goes at once into the new velocity and position
+    /// (inverse masses `w` per component), which are written to `nx` and `nv`; returns the
+    /// finiteness key maximum and the overflow flag.
+    #[inline(always)]
+    fn flagged_euler<const SYMPLECTIC: bool>(
+        &self,
+        (xl, vl): (&[S], &[S]),
+        (xn, vn): (&[S], &[S]),
+        w: &[S],
+        (nx, nv): (&mut [S], &mut [S]),
+        dt: S,
+    ) -> (u32, bool) {
+        let (positions, velocities) = self.window(0, self.x.len(), (xl, vl), (xn, vn));
+        let (mut key, mut overflow) = (0, false);
+        let out = w.iter().zip(nx.iter_mut().zip(nv.iter_mut()));
+        for ((p, q), (&w, (ox, ov))) in positions.zip(velocities).zip(out) {
+            let ((((&xc, _), _), _), _) = p;
+            let ((((&vc, _), _), _), _) = q;
+            let ((dx, a), (dv, b)) = (flagged_differences(p), flagged_differences(q));
+            let ((tx, c), (tv, d)) = (self.kx.overflowing_mul(dx), self.bv.overflowing_mul(dv));
+            let (t, e) = tx.overflowing_add(tv);
+            let (r, f) = S::ZERO.overflowing_sub(t);
+            let (new_x, new_v, g) = euler_component::<S, SYMPLECTIC>(xc, vc, w, r, dt);
+            key = key.max(new_x.finiteness_key()).max(new_v.finiteness_key());
+            overflow |= a | b | c | d | e | f | g;
+            (*ox, *ov) = (new_x, new_v);
+        }
+        (key, overflow)
+    }
+}
+
 /// [`differences`] with an overflow flag.
 #[inline(always)]
 fn flagged_differences<S: Scalar>(((((&c, &l), &r), &u), &d): Stencil<'_, S>) -> (S, bool) {
@@ -498,6 +645,10 @@ impl<S: Scalar, const D: usize> Force<S, D> for GridSprings<S> {
         visit: &mut BlockVisitor<'_, S, D>,
     ) -> Result<(), StepError> {
         self.assign_rows(state, force, visit)
+    }
+
+    fn fused_euler(&self, state: &State<'_, S, D>, step: EulerStep<'_, S, D>) -> bool {
+        if step.symplectic { self.fused::<D, true>(state, step) } else { self.fused::<D, false>(state, step) }
     }
 
     fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {

@@ -183,6 +183,50 @@ pub trait Force<S: Scalar, const D: usize> {
         visit(0..force.len(), force)
     }
 
+    /// Computes an Euler step together with the force, in one pass over the state, without
+    /// storing the forces. Returns `true` when it wrote every new position and velocity and
+    /// every operation succeeded with a finite result: then they are, bit for bit, what the
+    /// step computes from [`assign`](Self::assign)'s forces. Returns `false` when the force has
+    /// no fused step (the default) or a check failed or may have failed; the caller then takes
+    /// the general path, which computes the same values and the exact error, and must not use
+    /// what this wrote. [`GridSprings`] implements it; `DynSystem`'s Euler steps call it.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use mote::{EulerStep, Force, Gravity, GridSprings, State};
+    /// let (x, v, m) = ([[0.0_f32], [1.0], [3.0]], [[0.0]; 3], [1.0; 3]);
+    /// let state = State { position: &x, velocity: &v, mass: &m };
+    /// let (mut nx, mut nv, mut f) = ([[0.0]; 3], [[0.0]; 3], [[0.0]; 3]);
+    /// let inv_mass = [[1.0]; 3];
+    /// let step = EulerStep {
+    ///     inv_mass: &inv_mass,
+    ///     dt: 0.5,
+    ///     symplectic: false,
+    ///     next_position: &mut nx,
+    ///     next_velocity: &mut nv,
+    ///     scratch: &mut f,
+    /// };
+    /// assert!(GridSprings::new(1, 3, 1.0)?.fused_euler(&state, step));
+    /// // f = -((x - x_left) + (x - x_right)), a missing neighbour counting as the node itself
+    /// assert_eq!(nv, [[0.5], [0.5], [-1.0]]);
+    /// assert_eq!(nx, x);
+    /// let step = EulerStep {
+    ///     inv_mass: &inv_mass,
+    ///     dt: 0.5,
+    ///     symplectic: false,
+    ///     next_position: &mut nx,
+    ///     next_velocity: &mut nv,
+    ///     scratch: &mut f,
+    /// };
+    /// assert!(!Gravity::new([-1.0])?.fused_euler(&state, step)); // no fused step
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    fn fused_euler(&self, state: &State<'_, S, D>, step: EulerStep<'_, S, D>) -> bool {
+        let _ = (state, step);
+        false
+    }
+
     /// The potential energy of the force at this state; zero for non-conservative forces (drag,
     /// damping), which is the default.
     ///
@@ -305,6 +349,26 @@ impl<S: Scalar, const D: usize> Force<S, D> for () {
     }
 }
 
+/// An Euler step for [`Force::fused_euler`] to compute together with the force: the new
+/// state `next_velocity = v + (dt w) f(x, v)` and `next_position = x + dt v` (with
+/// `symplectic`, `x + dt next_velocity`), component by component, each operation as the
+/// checked [`Scalar`] operation computes it.
+#[derive(Debug)]
+pub struct EulerStep<'a, S, const D: usize> {
+    /// Inverse masses, each repeated for the particle's `D` components.
+    pub inv_mass: &'a [[S; D]],
+    /// The time step.
+    pub dt: S,
+    /// Symplectic Euler (positions advanced with the new velocities) instead of Forward Euler.
+    pub symplectic: bool,
+    /// Receives the new positions.
+    pub next_position: &'a mut [[S; D]],
+    /// Receives the new velocities.
+    pub next_velocity: &'a mut [[S; D]],
+    /// Scratch memory, one vector per particle.
+    pub scratch: &'a mut [[S; D]],
+}
+
 /// The visitor of [`Force::assign_blocks`]: called with each block's particle range and
 /// forces; an error ends the evaluation.
 pub type BlockVisitor<'a, S, const D: usize> =
@@ -330,6 +394,9 @@ macro_rules! delegate_force {
             visit: &mut BlockVisitor<'_, S, D>,
         ) -> Result<(), StepError> {
             $inner.assign_blocks(state, force, visit)
+        }
+        fn fused_euler(&$self, state: &State<'_, S, D>, step: EulerStep<'_, S, D>) -> bool {
+            $inner.fused_euler(state, step)
         }
         fn potential_energy(&$self, state: &State<'_, S, D>) -> Result<S, StepError> {
             $inner.potential_energy(state)

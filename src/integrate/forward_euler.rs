@@ -2,7 +2,7 @@
 
 use super::{Integrator, NextState, Workspace, buffers, evaluate, next_buffers};
 use crate::vector::{add_scaled, add_scaled_flagged, all_finite, finiteness_key, is_finite};
-use crate::{Force, Scalar, StepError};
+use crate::{EulerStep, Force, Scalar, StepError};
 
 /// Forward Euler, exactly as the seed writes it: both updates use the state at step `k`.
 ///
@@ -124,12 +124,28 @@ pub(crate) fn euler_into<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, con
     forces: &F,
     dt: S,
 ) -> Result<(), StepError> {
-    let NextState { position, velocity, mass, inv_mass, next_position, next_velocity, scratch } = next;
+    let NextState { position, velocity, mass, inv_mass, inv_mass_components, next_position, next_velocity, scratch } =
+        next;
     let n = position.len();
     let [f] = buffers::<S, D, 1>(scratch, n)?;
     let [next_position, next_velocity] = next_buffers(n, next_position, next_velocity)?;
-    let (mut finite, mut key, mut overflow, mut done) = (true, 0, false, 0);
     let state = crate::State { position, velocity, mass };
+    // The force's fused step, when it has one and every check passes; otherwise the general
+    // path below computes the same values again and finds the exact error.
+    if inv_mass_components.len() == n {
+        let step = EulerStep {
+            inv_mass: inv_mass_components,
+            dt,
+            symplectic: SYMPLECTIC,
+            next_position: &mut *next_position,
+            next_velocity: &mut *next_velocity,
+            scratch: &mut *f,
+        };
+        if forces.fused_euler(&state, step) {
+            return Ok(());
+        }
+    }
+    let (mut finite, mut key, mut overflow, mut done) = (true, 0, false, 0);
     forces.assign_blocks(&state, f, &mut |range, block| {
         // The blocks must cover 0..n in order, each with its forces.
         let gap = StepError::ParticleOutOfRange { particle: done };

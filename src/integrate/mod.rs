@@ -61,6 +61,9 @@ pub struct NextState<'a, S, const D: usize> {
     pub mass: &'a [S],
     /// Inverse masses (zero for pinned particles).
     pub inv_mass: &'a [S],
+    /// The same inverse masses, each repeated for the particle's `D` components (for
+    /// [`Force::fused_euler`]).
+    pub inv_mass_components: &'a [[S; D]],
     /// Receives the new positions; its contents on entry are unspecified.
     pub next_position: &'a mut [[S; D]],
     /// Receives the new velocities; its contents on entry are unspecified.
@@ -126,7 +129,7 @@ pub trait Integrator<S: Scalar, const D: usize> {
         forces: &F,
         dt: S,
     ) -> Result<(), StepError> {
-        let NextState { position, velocity, mass, inv_mass, next_position, next_velocity, scratch } = next;
+        let NextState { position, velocity, mass, inv_mass, next_position, next_velocity, scratch, .. } = next;
         let [next_position, next_velocity] = next_buffers(position.len(), next_position, next_velocity)?;
         next_position.iter_mut().zip(position).for_each(|(to, from)| *to = *from);
         next_velocity.iter_mut().zip(velocity).for_each(|(to, from)| *to = *from);
@@ -210,6 +213,39 @@ pub(crate) fn commit<S: Scalar, const D: usize>(
         *v = *nv;
     }
     Ok(())
+}
+
+/// One component of an Euler step with overflow flags: `(x', v', overflow)` for
+/// `v' = v + (dt w) f` and `x' = x + dt v` (`SYMPLECTIC`: `x + dt v'`), each operation as
+/// [`vector::add_scaled`](crate::vector::add_scaled) computes it. Shared by the Euler kernels
+/// and the fused grid step, so that both compute the same bits.
+#[inline(always)]
+pub(crate) fn euler_component<S: Scalar, const SYMPLECTIC: bool>(x: S, v: S, w: S, f: S, dt: S) -> (S, S, bool) {
+    let (h, a) = dt.overflowing_mul(w);
+    let (p, b) = h.overflowing_mul(f);
+    let (nv, c) = v.overflowing_add(p);
+    let (q, d) = dt.overflowing_mul(if SYMPLECTIC { nv } else { v });
+    let (nx, e) = x.overflowing_add(q);
+    (nx, nv, a | b | c | d | e)
+}
+
+/// [`euler_component`] over flat components, with the finiteness key maximum and the overflow
+/// flag of the new values.
+#[inline(always)]
+pub(crate) fn euler_span<S: Scalar, const SYMPLECTIC: bool>(
+    (x, v, w, f): (&[S], &[S], &[S], &[S]),
+    (nx, nv): (&mut [S], &mut [S]),
+    dt: S,
+) -> (u32, bool) {
+    let (mut key, mut overflow) = (0, false);
+    let out = nx.iter_mut().zip(nv.iter_mut());
+    for ((ox, ov), (((&x, &v), &w), &f)) in out.zip(x.iter().zip(v).zip(w).zip(f)) {
+        let (a, b, o) = euler_component::<S, SYMPLECTIC>(x, v, w, f, dt);
+        key = key.max(a.finiteness_key()).max(b.finiteness_key());
+        overflow |= o;
+        (*ox, *ov) = (a, b);
+    }
+    (key, overflow)
 }
 
 /// The overflow error of particle `i`.
