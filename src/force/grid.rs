@@ -364,58 +364,87 @@ impl<S: Scalar> GridSprings<S> {
             overflow |= o;
         }
         let last = width - D;
-        for i in 0..self.rows {
+        // The first and last rows, whole, through the scratch buffer.
+        let edge_rows = [0, self.rows.saturating_sub(1)];
+        for &i in edge_rows.get(..self.rows.min(2)).unwrap_or(&[]) {
             let r = i * width..(i + 1) * width;
             let (xr, vr, fr) = (part(xg, r.clone()), part(vg, r.clone()), part_mut(fg, r.clone()));
             let row = self.row(kx, bv, xg, vg, i, (xr, vr));
             let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
-            let whole = i == 0 || i + 1 == self.rows;
             overflow |= row.flagged(fr, 0, D, (xr, vr), from(D));
-            if whole {
-                overflow |= row.flagged(fr, D, last - D, (xr, vr), from(2 * D));
-            }
+            overflow |= row.flagged(fr, D, last - D, (xr, vr), from(2 * D));
             overflow |= row.flagged(fr, last, D, from(last - D), from(last));
             let (wr, nxr, nvr) = (part(wg, r.clone()), part_mut(nxg, r.clone()), part_mut(nvg, r));
-            if whole {
-                let (k, o) = euler_span::<S, SYMPLECTIC>((xr, vr, wr, fr), (nxr, nvr), dt);
+            let (k, o) = euler_span::<S, SYMPLECTIC>((xr, vr, wr, fr), (nxr, nvr), dt);
+            key = key.max(k);
+            overflow |= o;
+        }
+        // The two end nodes of every inner row, node by node (fixed-size arrays, unrolled).
+        for i in 1..self.rows.saturating_sub(1) {
+            let (left, right) = (i * width, i * width + last);
+            let ends = [(left, right - last + D, true), (right, right - D, false)];
+            for (at, side, is_left) in ends {
+                let node = Node { x: xg, v: vg, w: wg, kx, bv, dt, width };
+                let Some((k, o)) = node.euler::<D, SYMPLECTIC>(at, side, is_left, (&mut *nxg, &mut *nvg)) else {
+                    return false;
+                };
                 key = key.max(k);
                 overflow |= o;
-                continue;
             }
-            // The two end nodes, as fixed-size arrays (unrolled, no loop).
-            let firsts = (xr.first_chunk::<D>(), vr.first_chunk::<D>(), wr.first_chunk::<D>(), fr.first_chunk::<D>());
-            let lasts = (xr.last_chunk::<D>(), vr.last_chunk::<D>(), wr.last_chunk::<D>(), fr.last_chunk::<D>());
-            let (Some(x0), Some(v0), Some(w0), Some(f0)) = firsts else { return false };
-            let (Some(x1), Some(v1), Some(w1), Some(f1)) = lasts else { return false };
-            let (Some(nx0), Some(nv0)) = (nxr.first_chunk_mut::<D>(), nvr.first_chunk_mut::<D>()) else { return false };
-            let (k, o) = euler_node::<S, D, SYMPLECTIC>((x0, v0, w0, f0), (nx0, nv0), dt);
-            key = key.max(k);
-            overflow |= o;
-            let (Some(nx1), Some(nv1)) = (nxr.last_chunk_mut::<D>(), nvr.last_chunk_mut::<D>()) else { return false };
-            let (k, o) = euler_node::<S, D, SYMPLECTIC>((x1, v1, w1, f1), (nx1, nv1), dt);
-            key = key.max(k);
-            overflow |= o;
         }
         !overflow && key < S::NON_FINITE_KEY
     }
 }
 
-/// [`euler_component`] on one node's `D` components (arrays, so unrolled), with the
-/// finiteness key maximum and the overflow flag.
-#[inline(always)]
-fn euler_node<S: Scalar, const D: usize, const SYMPLECTIC: bool>(
-    (x, v, w, f): (&[S; D], &[S; D], &[S; D], &[S; D]),
-    (nx, nv): (&mut [S; D], &mut [S; D]),
+/// One end node of an inner grid row for the fused Euler step: the grid's flat positions,
+/// velocities and inverse masses, the coefficients and the row width in components.
+struct Node<'a, S> {
+    x: &'a [S],
+    v: &'a [S],
+    w: &'a [S],
+    kx: S,
+    bv: S,
     dt: S,
-) -> (u32, bool) {
-    let (mut key, mut overflow) = (0, false);
-    for d in 0..D {
-        let (a, b, o) = euler_component::<S, SYMPLECTIC>(x[d], v[d], w[d], f[d], dt);
-        key = key.max(a.finiteness_key()).max(b.finiteness_key());
-        overflow |= o;
-        (nx[d], nv[d]) = (a, b);
+    width: usize,
+}
+
+impl<S: Scalar> Node<'_, S> {
+    /// The force and the Euler step of the node at flat component `at`, whose one horizontal
+    /// neighbour starts at `side` (its right one when `is_left`, the node being the row's first;
+    /// the missing neighbour is the node itself, as in [`differences`]), written to `nx`, `nv`;
+    /// the finiteness key maximum and overflow flag, `None` if out of range (never).
+    #[inline(always)]
+    fn euler<const D: usize, const SYMPLECTIC: bool>(
+        &self,
+        at: usize,
+        side: usize,
+        is_left: bool,
+        (nx, nv): (&mut [S], &mut [S]),
+    ) -> Option<(u32, bool)> {
+        let chunk = |s: &[S], from: usize| s.get(from..).and_then(|t| t.first_chunk::<D>()).copied();
+        let (up, down) = (at.checked_sub(self.width)?, at + self.width);
+        let (xc, xs, xu, xd) = (chunk(self.x, at)?, chunk(self.x, side)?, chunk(self.x, up)?, chunk(self.x, down)?);
+        let (vc, vs, vu, vd) = (chunk(self.v, at)?, chunk(self.v, side)?, chunk(self.v, up)?, chunk(self.v, down)?);
+        let w = chunk(self.w, at)?;
+        let nx = nx.get_mut(at..).and_then(|t| t.first_chunk_mut::<D>())?;
+        let nv = nv.get_mut(at..).and_then(|t| t.first_chunk_mut::<D>())?;
+        let (mut key, mut overflow) = (0, false);
+        for d in 0..D {
+            let stencil = |c: &S, s: &S, u: &S, b: &S| {
+                let (l, r) = if is_left { (c, s) } else { (s, c) };
+                flagged_differences(((((c, l), r), u), b))
+            };
+            let ((dx, a), (dv, b)) = (stencil(&xc[d], &xs[d], &xu[d], &xd[d]), stencil(&vc[d], &vs[d], &vu[d], &vd[d]));
+            let ((tx, c), (tv, e)) = (self.kx.overflowing_mul(dx), self.bv.overflowing_mul(dv));
+            let (t, g) = tx.overflowing_add(tv);
+            let (f, h) = S::ZERO.overflowing_sub(t);
+            let (new_x, new_v, i) = euler_component::<S, SYMPLECTIC>(xc[d], vc[d], w[d], f, self.dt);
+            key = key.max(new_x.finiteness_key()).max(new_v.finiteness_key());
+            overflow |= a | b | c | e | g | h | i;
+            (nx[d], nv[d]) = (new_x, new_v);
+        }
+        Some((key, overflow))
     }
-    (key, overflow)
 }
 
 /// Visits particles `range` with zero forces, in blocks of at most `force`'s length.
