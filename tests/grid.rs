@@ -599,3 +599,43 @@ per_scalar!(fused_euler_is_the_step {
     q16_16: I16F16 => (),
     q8_24: I8F24 => (),
 });
+
+/// Why the grid sums differences: on the seed's 41 x 41 lattice placed at (1, 1) (positions
+/// of order 1, neighbours 0.025 apart) with small random displacements, the f32 force
+/// `-k sum (x_c - x_nb)` is far closer to the exact force (f64 from the same f32 inputs) than
+/// the cheaper `-k (4 x_c - sum x_nb)` that the C++ kernels compute, whose error is that of
+/// rounding `4 x_c` and the neighbour sum at the magnitude of the positions.
+#[test]
+fn difference_form_is_more_accurate_than_four_x_minus_sum() {
+    let n = 41;
+    let mut rng = Lcg(41);
+    let x: Vec<[f32; 3]> = (0..n * n)
+        .map(|p| {
+            let (i, j) = ((p / n) as f64, (p % n) as f64);
+            [1.0 + i * 0.025, 1.0 + j * 0.025, 0.0].map(|c| (c + rng.next() * 1e-3) as f32)
+        })
+        .collect();
+    let v = vec![[0.0_f32; 3]; x.len()];
+    let m = vec![1.0_f32; x.len()];
+    let grid = GridSprings::new(n, n, 1.0_f32).unwrap();
+    let mut f = vec![[0.0_f32; 3]; x.len()];
+    grid.assign(&State { position: &x, velocity: &v, mass: &m }, &mut f).unwrap();
+    let (mut err_diff, mut err_naive, mut scale) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for i in 1..n - 1 {
+        for j in 1..n - 1 {
+            let c = i * n + j;
+            let nbs = [c - 1, c + 1, c - n, c + n];
+            for d in 0..3 {
+                let exact = -nbs.iter().map(|&b| f64::from(x[c][d]) - f64::from(x[b][d])).sum::<f64>();
+                let sum = nbs.iter().fold(0.0_f32, |s, &b| s + x[b][d]);
+                let naive = -(4.0 * x[c][d] - sum);
+                err_diff = err_diff.max((f64::from(f[c][d]) - exact).abs());
+                err_naive = err_naive.max((f64::from(naive) - exact).abs());
+                scale = scale.max(exact.abs());
+            }
+        }
+    }
+    println!("max |f| {scale:.3e}: error of the difference form {err_diff:.3e}, of 4x - sum {err_naive:.3e}");
+    assert!(err_diff * 100.0 < err_naive, "{err_diff:e} vs {err_naive:e}");
+    assert!(err_diff < 1e-6 * scale.max(1e-3), "{err_diff:e}");
+}
