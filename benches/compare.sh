@@ -36,9 +36,10 @@ mote="$here/target/native/release/examples/lattice_timing"
 programs=()
 for p in ref soa odeint; do [ -x "$out/cpp-$p" ] && programs+=("cpp-$p"); done
 programs+=(mote-grid mote-list rust-naive)
-# PROGRAMS="cpp-soa mote-grid" runs only those (cpp-soa, the reference, is always kept).
+# PROGRAMS="cpp-soa mote-grid" runs only those (cpp-soa, the reference, is always kept);
+# mote-f64 and mote-q16 (the grid in f64 and Q16.16) run only when named there.
 if [ -n "${PROGRAMS:-}" ]; then
-    keep=(cpp-soa); for p in "${programs[@]}"; do [[ " $PROGRAMS " == *" $p "* && $p != cpp-soa ]] && keep+=("$p"); done
+    keep=(cpp-soa); for p in "${programs[@]}" mote-f64 mote-q16; do [[ " $PROGRAMS " == *" $p "* && $p != cpp-soa ]] && keep+=("$p"); done
     programs=("${keep[@]}")
 fi
 
@@ -47,6 +48,8 @@ run() { # program C steps -> "checksum ns_per_particle"
         cpp-*) "$out/$1" "$2" "$3" ;;
         mote-grid) "$mote" grid "$2" "$3" ;;
         mote-list) "$mote" list "$2" "$3" ;;
+        mote-f64) "$mote" grid-f64 "$2" "$3" ;;
+        mote-q16) "$mote" grid-q16 "$2" "$3" ;;
         rust-naive) "$mote" naive "$2" "$3" ;;
     esac | awk '{print $2, $6}'
 }
@@ -73,7 +76,10 @@ for c in "${sizes[@]}"; do
     for p in "${programs[@]}"; do
         m=$(echo "${times[$p]}" | median)
         lo=$(echo "${times[$p]}" | least)
-        ok=$(awk -v a="${sums[$p]}" -v b="${sums[cpp-soa]}" -v t="$tol" 'BEGIN {d = a - b; if (d < 0) d = -d; s = b < 0 ? -b : b; print (d <= t * s) ? "same" : "DIFFERENT"}')
+        # Q16.16 cannot hold dt = 0.01 (it steps 655 / 65536 = 0.0099945) and rounds each
+        # product to 2^-16: its checksum agrees to 1e-2 relative (5e-3 at 41 x 41).
+        t="$tol"; [ "$p" = mote-q16 ] && t=1e-2
+        ok=$(awk -v a="${sums[$p]}" -v b="${sums[cpp-soa]}" -v t="$t" 'BEGIN {d = a - b; if (d < 0) d = -d; s = b < 0 ? -b : b; print (d <= t * s) ? "same" : "DIFFERENT"}')
         [ "$ok" = same ] || status=1
         printf '%-6s %-11s %12.3f %8.2f %8.3f %8.2f %10s  %s\n' "$c" "$p" "$m" "$(awk -v a="$m" -v b="$soa" 'BEGIN {print a / b}')" \
             "$lo" "$(awk -v a="$lo" -v b="$soa_min" 'BEGIN {print a / b}')" "$ok" "${times[$p]}"

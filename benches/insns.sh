@@ -29,10 +29,12 @@ count() { # command... -> instructions
 printf '%-6s %-11s %14s\n' C program insns/p-step
 for c in "${sizes[@]}"; do
     n=$(( (c + 1) * (c + 1) ))
-    for p in cpp-ref cpp-soa mote-grid mote-list rust-naive; do
+    for p in cpp-ref cpp-soa mote-grid mote-f64 mote-q16 mote-list rust-naive; do
         case "$p" in
             cpp-*) cmd=("$out/$p" "$c") ;;
             mote-grid) cmd=("$mote" grid "$c") ;;
+            mote-f64) cmd=("$mote" grid-f64 "$c") ;;
+            mote-q16) cmd=("$mote" grid-q16 "$c") ;;
             mote-list) cmd=("$mote" list "$c") ;;
             rust-naive) cmd=("$mote" naive "$c") ;;
         esac
