@@ -180,7 +180,10 @@ pub(crate) fn euler_into<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, con
 
 /// The new state of one block of particles (from `first`) into `to_x` and `to_v`: the
 /// operations of [`euler`]'s pass 1 and commit, with the block's finiteness, finiteness key and
-/// overflow flag (or, on 32-bit Arm, the first overflow).
+/// overflow flag (or, on 32-bit Arm, the first overflow). The loop body repeats pass 1's on
+/// purpose: one `#[inline(always)]` helper for both, returning the checks or folding them
+/// through references, compiled the spring-list step into 175 instead of 144 x86-64-v3
+/// instructions per particle-sub-step.
 #[inline(always)]
 fn update_block<S: Scalar, const D: usize, const SYMPLECTIC: bool>(
     first: usize,
