@@ -353,6 +353,10 @@ impl<S: Scalar, const D: usize> Force<S, D> for () {
 /// state `next_velocity = v + (dt w) f(x, v)` and `next_position = x + dt v` (with
 /// `symplectic`, `x + dt next_velocity`), component by component, each operation as the
 /// checked [`Scalar`] operation computes it.
+///
+/// # Examples
+///
+/// See [`Force::fused_euler`].
 #[derive(Debug)]
 pub struct EulerStep<'a, S, const D: usize> {
     /// Inverse masses, each repeated for the particle's `D` components.
@@ -371,6 +375,20 @@ pub struct EulerStep<'a, S, const D: usize> {
 
 /// The visitor of [`Force::assign_blocks`]: called with each block's particle range and
 /// forces; an error ends the evaluation.
+///
+/// # Examples
+///
+/// ```
+/// use mote::{BlockVisitor, StepError};
+/// let mut total = 0.0;
+/// let visit: &mut BlockVisitor<'_, f32, 1> = &mut |_range, forces| {
+///     total += forces.iter().map(|f| f[0]).sum::<f32>();
+///     Ok::<(), StepError>(())
+/// };
+/// visit(0..2, &[[1.0], [2.5]])?;
+/// assert_eq!(total, 3.5);
+/// # Ok::<(), StepError>(())
+/// ```
 pub type BlockVisitor<'a, S, const D: usize> =
     dyn FnMut(core::ops::Range<usize>, &[[S; D]]) -> Result<(), StepError> + 'a;
 

@@ -6,7 +6,8 @@
 //!
 //! Every integrator leaves the state exactly as it was when a step fails: new values are
 //! computed into scratch, checked (fixed-point overflow, non-finite floats), and only then
-//! written back.
+//! written back; or, through [`Integrator::step_into`], written into a second copy of the
+//! state that the system adopts only when the step succeeds.
 
 mod forward_euler;
 mod guarded;
@@ -51,6 +52,28 @@ pub struct Workspace<'a, S, const D: usize> {
 /// `next_velocity` and never writes the current state; the system swaps the two copies when
 /// the step succeeds, so a step needs no pass that copies the new state back. All
 /// per-particle slices have the same length `n`; `scratch` as in [`Workspace`].
+///
+/// # Examples
+///
+/// ```
+/// use mote::{ForwardEuler, Gravity, Integrator, NextState};
+/// let (x, v, m, w) = ([[1.0_f64]], [[0.0]], [2.0], [0.5]);
+/// let (mut nx, mut nv, mut scratch) = ([[0.0]], [[0.0]], [[0.0]]);
+/// let next = NextState {
+///     position: &x,
+///     velocity: &v,
+///     mass: &m,
+///     inv_mass: &w,
+///     inv_mass_components: &[[0.5]],
+///     next_position: &mut nx,
+///     next_velocity: &mut nv,
+///     scratch: &mut scratch,
+/// };
+/// ForwardEuler.step_into(next, &Gravity::new([-1.0])?, 0.5)?;
+/// assert_eq!((nx, nv), ([[1.0]], [[-0.5]])); // v + dt (m g) / m
+/// assert_eq!((x, v), ([[1.0]], [[0.0]])); // the current state is not written
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Debug)]
 pub struct NextState<'a, S, const D: usize> {
     /// Current positions (read only).
