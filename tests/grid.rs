@@ -217,7 +217,13 @@ fn dyn_system_steps_like_system<S: Scalar>((): ()) {
     const N: usize = 2 + ROWS * COLS + 1;
     let (x, v, m, grid, _) = case::<S, 1>(ROWS, COLS, 2, 99);
     let particles: Vec<Particle<S, 1>> = (0..N)
-        .map(|i| if m[i] == S::ZERO { Particle::pinned(x[i], v[i]) } else { Particle::free(x[i], v[i], m[i]) })
+        .map(|i| {
+            if m[i] == S::ZERO {
+                Particle::pinned(x[i], v[i])
+            } else {
+                Particle::free(x[i], v[i], s([1.0, 2.0, 0.5][i % 3]))
+            }
+        })
         .collect::<Result<_, _>>()
         .unwrap();
     let array: [Particle<S, 1>; N] = particles.clone().try_into().unwrap();
@@ -543,7 +549,12 @@ fn fused_euler_is_the_step<S: Scalar>((): ()) {
             for symplectic in [false, true] {
                 let (x, v, m, grid, _) = case::<S, 3>(rows, cols, offset, 21 + rows as u64 * 5 + cols as u64);
                 let state = State { position: &x, velocity: &v, mass: &m };
-                let w: Vec<[S; 3]> = m.iter().map(|&m| [if m == S::ZERO { S::ZERO } else { S::ONE }; 3]).collect();
+                // Inverse masses 0 (pinned), 2, 1 and 0.5, so that `dt w` takes several values.
+                let w: Vec<[S; 3]> = m
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &m)| [if m == S::ZERO { S::ZERO } else { s([2.0, 1.0, 0.5][i % 3]) }; 3])
+                    .collect();
                 let mut f = vec![[S::ZERO; 3]; x.len()];
                 grid.assign(&state, &mut f).unwrap();
                 let (mut want_x, mut want_v) = (x.clone(), v.clone());
