@@ -14,11 +14,13 @@ use crate::{AdvanceError, ConfigError, Force, Particle, Scalar, State, StepError
 /// integrator that needs more (or in [`reserve`](Self::reserve)); later steps allocate nothing.
 ///
 /// The Euler schemes ([`Integrator::WRITES_NEXT`]) step a `DynSystem` through
-/// [`Integrator::step_into`]: the system keeps a second copy of its positions and velocities
-/// (2 `D`-vectors more per particle), the step writes the new state there while the forces of
-/// each block are in cache ([`Force::assign_blocks`]), and the two copies are swapped, so
-/// that no pass copies the new state back. The results are bit for bit those of
-/// [`System`](crate::System)'s in-place step.
+/// [`Integrator::step_into`]: the system keeps a second copy of its positions and velocities,
+/// the step writes the new state there, computed together with the force where the force has
+/// a fused step ([`Force::fused_euler`], e.g. [`GridSprings`](crate::GridSprings)) and
+/// otherwise block by block while the forces are in cache ([`Force::assign_blocks`]), and the
+/// two copies are swapped, so that no pass copies the new state back. That costs 3 `D`-vectors
+/// per particle more than a [`System`](crate::System) (the second copy and the inverse masses
+/// per component); the results are bit for bit those of `System`'s in-place step.
 ///
 /// # Examples
 ///
