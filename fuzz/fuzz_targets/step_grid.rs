@@ -1,6 +1,7 @@
 #![no_main]
 //! Arbitrary `GridSprings` lattices in f32 and Q16.16: no panic, typed errors with the state
-//! unchanged, finite after Ok (the grid's flagged fast path and its checked fallback).
+//! unchanged, finite after Ok (the grid's flagged fast path and its checked fallback; for the
+//! bare grid, the fused Euler step and its fallback to the blocked path).
 use fixed::types::I16F16;
 use libfuzzer_sys::fuzz_target;
 use mote_fuzz::{

@@ -129,6 +129,16 @@ pub fn grid_steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result
     let (k, b) = (value(u)?, value(u)?);
     let grid = GridSprings::new(rows, cols, k).and_then(|g| g.with_damping(b));
     let Ok(grid) = grid else { return Ok(()) };
+    // The bare grid half of the time: its own blocks (`assign_blocks`) and fused Euler step
+    // (`fused_euler`) run only when it is the system's whole force.
+    if u.arbitrary()? {
+        let mut sys = match DynSystem::new(&particles, grid.with_offset(offset)) {
+            Ok(sys) => sys,
+            Err(e @ mote::ConfigError::ParticleOutOfRange { .. }) => panic!("the grid fits the particles: {e}"),
+            Err(_) => return Ok(()),
+        };
+        return drive(u, &mut sys);
+    }
     let gravity = Gravity::new(vector(u)?).unwrap_or(Gravity::new([S::ZERO; D]).expect("zero gravity is valid"));
     let drag = Drag::new(value(u)?).unwrap_or(Drag::new(S::ZERO).expect("zero drag is valid"));
     let mut sys: GridSys<S, D> = match DynSystem::new(&particles, (grid.with_offset(offset), gravity, drag)) {
