@@ -74,7 +74,9 @@ pub trait Scalar:
     /// `fixed` crate's own `*` truncates, which biases long runs).
     fn checked_mul(self, rhs: Self) -> Option<Self>;
     /// `self / rhs`; `None` on fixed-point overflow or division by zero. Floats always return
-    /// `Some` (division by zero gives an infinity or NaN, which the step rejects as non-finite).
+    /// `Some` (IEEE, round to nearest even; division by zero gives an infinity or NaN, which the
+    /// step rejects as non-finite). Fixed point rounds the exact quotient to nearest, ties to
+    /// even (the `fixed` crate's own `/` truncates towards zero, which biases long runs).
     fn checked_div(self, rhs: Self) -> Option<Self>;
     /// `-self`; `None` on fixed-point overflow (`-MIN`). Floats always return `Some`.
     fn checked_neg(self) -> Option<Self>;
@@ -299,8 +301,32 @@ macro_rules! round_mul_flag {
 round_mul_flag!(mul_flag_i32, i32, i64);
 round_mul_flag!(mul_flag_i64, i64, i128);
 
+/// Round-half-to-even fixed-point quotient of raw bits `(a << frac) / b`, `None` if `b` is
+/// zero or the rounded result does not fit. Symmetric and unbiased, like [`round_mul!`].
+macro_rules! round_div {
+    ($name:ident, $bits:ty, $wide:ty) => {
+        #[inline]
+        fn $name(a: $bits, b: $bits, frac: u32) -> Option<$bits> {
+            if b == 0 {
+                return None;
+            }
+            // |a << frac| <= 2^(2 bits - 1): fits the wide type, and so do the quotient and
+            // twice the remainder (|r| < |b| <= 2^(bits - 1)).
+            let (n, d) = (<$wide>::from(a) << frac, <$wide>::from(b));
+            let (Some(q), Some(r)) = (n.checked_div(d), n.checked_rem(d)) else { return None };
+            let (twice, size) = ((2 * r).abs(), d.abs());
+            let up = twice > size || (twice == size && q & 1 != 0);
+            // away from zero by one: the sign of the exact quotient is that of n * d
+            let q = if up { if (n < 0) == (d < 0) { q + 1 } else { q - 1 } } else { q };
+            <$bits>::try_from(q).ok()
+        }
+    };
+}
+round_div!(div_i32, i32, i64);
+round_div!(div_i64, i64, i128);
+
 macro_rules! impl_fixed {
-    ($fixed:ident, $leq:ident, $mul:ident, $mul_flag:ident) => {
+    ($fixed:ident, $leq:ident, $mul:ident, $mul_flag:ident, $div:ident) => {
         impl<Frac> Scalar for $fixed<Frac>
         where
             Frac: $leq + Send + Sync + 'static,
@@ -359,7 +385,7 @@ macro_rules! impl_fixed {
             }
             #[inline(always)]
             fn checked_div(self, rhs: Self) -> Option<Self> {
-                $fixed::checked_div(self, rhs)
+                $div(self.to_bits(), rhs.to_bits(), Self::FRAC_NBITS).map(Self::from_bits)
             }
             #[inline(always)]
             fn checked_neg(self) -> Option<Self> {
@@ -385,8 +411,8 @@ macro_rules! impl_fixed {
     };
 }
 
-impl_fixed!(FixedI32, LeEqU32, mul_i32, mul_flag_i32);
-impl_fixed!(FixedI64, LeEqU64, mul_i64, mul_flag_i64);
+impl_fixed!(FixedI32, LeEqU32, mul_i32, mul_flag_i32, div_i32);
+impl_fixed!(FixedI64, LeEqU64, mul_i64, mul_flag_i64, div_i64);
 
 /// Report name of a fixed-point format, `"q<int>.<frac>"`, for the formats that have a short
 /// name here; others are reported as `"fixed"`.
@@ -530,6 +556,54 @@ mod tests {
             let (a, b) = (next(), next());
             check32(a as i32, b as i32);
             check64(a, b);
+        }
+    }
+
+    /// The rounded division against the definition (exact rational quotient, nearest, ties to
+    /// even), in i128, on random operands of every magnitude (fixed seed), ties and extremes.
+    #[test]
+    fn fixed_division_rounds_to_nearest_even() {
+        fn reference(a: i128, b: i128, frac: u32, min: i128, max: i128) -> Option<i128> {
+            if b == 0 {
+                return None;
+            }
+            let (n, d) = (a << frac, b);
+            let (n, d) = if d < 0 { (-n, -d) } else { (n, d) };
+            let (floor, rem) = (n.div_euclid(d), n.rem_euclid(d));
+            let up = 2 * rem > d || (2 * rem == d && floor % 2 != 0);
+            Some(floor + i128::from(up)).filter(|r| (min..=max).contains(r))
+        }
+        let q = I16F16::from_bits;
+        assert_eq!(Scalar::checked_div(q(3), q(2 << 16)), Some(q(2))); // 1.5 ulp -> 2
+        assert_eq!(Scalar::checked_div(q(5), q(2 << 16)), Some(q(2))); // 2.5 ulp -> 2
+        assert_eq!(Scalar::checked_div(q(-5), q(2 << 16)), Some(q(-2)));
+        assert_eq!(Scalar::checked_div(q(1 << 16), q(3 << 16)), Some(q(21845))); // 21845.33
+        assert_eq!(Scalar::checked_div(q(2 << 16), q(3 << 16)), Some(q(43691))); // 43690.67
+        assert_eq!(Scalar::checked_div(I16F16::MIN, q(-1 << 16)), None);
+        assert_eq!(Scalar::checked_div(I16F16::ONE, I16F16::ZERO), None);
+        let mut seed = 0x0bad_5eed_1234_5678_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let v = (seed as i64) >> (seed >> 58).min(62);
+            if seed & 1 == 0 { v } else { -v }
+        };
+        let edges = [0_i64, 1, -1, 2, -2, 3, i64::from(i32::MAX), i64::from(i32::MIN), 1 << 16, i64::MAX, i64::MIN];
+        let pairs = edges.iter().flat_map(|&a| edges.iter().map(move |&b| (a, b)));
+        for (a, b) in pairs.chain((0..100_000).map(|_| (next(), next()))) {
+            let (a32, b32) = (a as i32, b as i32);
+            let want = reference(a32.into(), b32.into(), 16, i32::MIN.into(), i32::MAX.into());
+            let got = Scalar::checked_div(q(a32), q(b32)).map(|r| i128::from(r.to_bits()));
+            assert_eq!(got, want, "q16.16 {a32} / {b32}");
+            let want = reference(a32.into(), b32.into(), 24, i32::MIN.into(), i32::MAX.into());
+            let got =
+                Scalar::checked_div(I8F24::from_bits(a32), I8F24::from_bits(b32)).map(|r| i128::from(r.to_bits()));
+            assert_eq!(got, want, "q8.24 {a32} / {b32}");
+            let want = reference(a.into(), b.into(), 32, i64::MIN.into(), i64::MAX.into());
+            let got = Scalar::checked_div(fixed::types::I32F32::from_bits(a), fixed::types::I32F32::from_bits(b))
+                .map(|r| i128::from(r.to_bits()));
+            assert_eq!(got, want, "q32.32 {a} / {b}");
         }
     }
 

@@ -549,7 +549,7 @@ fn fused_euler_is_the_step<S: Scalar>((): ()) {
             for symplectic in [false, true] {
                 let (x, v, m, grid, _) = case::<S, 3>(rows, cols, offset, 21 + rows as u64 * 5 + cols as u64);
                 let state = State { position: &x, velocity: &v, mass: &m };
-                // Inverse masses 0 (pinned), 2, 1 and 0.5, so that `dt w` takes several values.
+                // Inverse masses 0 (pinned), 2, 1 and 0.5, so that `w f` takes several values.
                 let w: Vec<[S; 3]> = m
                     .iter()
                     .enumerate()
@@ -560,8 +560,9 @@ fn fused_euler_is_the_step<S: Scalar>((): ()) {
                 let (mut want_x, mut want_v) = (x.clone(), v.clone());
                 for i in 0..x.len() {
                     for d in 0..3 {
-                        let h = dt.checked_mul(w[i][d]).unwrap();
-                        want_v[i][d] = v[i][d].checked_add(h.checked_mul(f[i][d]).unwrap()).unwrap();
+                        // v + dt (w f): the acceleration first
+                        let a = w[i][d].checked_mul(f[i][d]).unwrap();
+                        want_v[i][d] = v[i][d].checked_add(dt.checked_mul(a).unwrap()).unwrap();
                         let s = if symplectic { want_v[i][d] } else { v[i][d] };
                         want_x[i][d] = x[i][d].checked_add(dt.checked_mul(s).unwrap()).unwrap();
                     }

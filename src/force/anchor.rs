@@ -150,7 +150,8 @@ impl<S: Scalar, const D: usize> Element<S, D> for AnchorSpring<S, D> {
     }
 }
 
-/// `x / 2`, exact in every scalar type here.
+/// `x / 2`: exact for floats (away from the subnormals); fixed point rounds an odd last bit
+/// to even.
 #[inline]
 pub(crate) fn half<S: Scalar>(x: S) -> Option<S> {
     x.checked_div(S::ONE.checked_add(S::ONE)?)

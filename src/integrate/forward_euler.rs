@@ -1,6 +1,6 @@
 //! Forward (explicit) Euler, the left-rectangle rule.
 
-use super::{Integrator, NextState, Workspace, buffers, evaluate, next_buffers};
+use super::{Integrator, NextState, Workspace, buffers, evaluate, kick, kick_flagged, next_buffers};
 use crate::vector::{add_scaled, add_scaled_flagged, all_finite, finiteness_key, is_finite};
 use crate::{EulerStep, Force, Scalar, StepError};
 
@@ -8,7 +8,7 @@ use crate::{EulerStep, Force, Scalar, StepError};
 ///
 /// ```text
 /// x_{k+1} = x_k + dt v_k
-/// v_{k+1} = v_k + (dt / m) f(x_k, v_k)
+/// v_{k+1} = v_k + dt (f(x_k, v_k) / m)
 /// ```
 ///
 /// - Order 1 (global error proportional to `dt`).
@@ -27,7 +27,7 @@ use crate::{EulerStep, Force, Scalar, StepError};
 /// let mut sys = System::new([Particle::free([1.0], [0.5], m)?], [AnchorSpring::new(0, [0.0], k, 0.0)?])?;
 /// sys.step(&mut ForwardEuler, dt)?;
 /// assert_eq!(sys.position(0), Some([1.0 + dt * 0.5]));
-/// assert_eq!(sys.velocity(0), Some([0.5 + dt / m * (-k * 1.0)]));
+/// assert_eq!(sys.velocity(0), Some([0.5 + dt * (-k * 1.0 / m)]));
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -54,7 +54,7 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ForwardEuler {
     }
 }
 
-/// One Euler step with one scratch buffer: `v' = v + dt f(x, v) / m`, then
+/// One Euler step with one scratch buffer: `v' = v + dt (f(x, v) / m)` (as [`kick`]), then
 /// `x' = x + dt v` (Forward Euler) or `x' = x + dt v'` (`SYMPLECTIC`).
 ///
 /// Two passes after the force, both free of branches (so that the compiler can vectorise
@@ -79,14 +79,12 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
     let state = position.iter().zip(velocity.iter()).zip(inv_mass);
     for (i, (fi, ((x, v), &w))) in f.iter_mut().zip(state).enumerate() {
         let (nv, nx) = if EARLY_EXIT {
-            let h = dt.checked_mul(w).ok_or(overflow_at(i))?;
-            let nv = add_scaled(*v, h, *fi).ok_or(overflow_at(i))?;
+            let nv = kick(*v, dt, w, *fi).ok_or(overflow_at(i))?;
             (nv, add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v }).ok_or(overflow_at(i))?)
         } else {
-            let (h, a) = dt.overflowing_mul(w);
-            let (nv, b) = add_scaled_flagged(*v, h, *fi);
+            let (nv, b) = kick_flagged(*v, dt, w, *fi);
             let (nx, c) = add_scaled_flagged(*x, dt, if SYMPLECTIC { nv } else { *v });
-            overflow |= a | b | c;
+            overflow |= b | c;
             (nv, nx)
         };
         if EARLY_EXIT {
@@ -195,14 +193,12 @@ fn update_block<S: Scalar, const D: usize, const SYMPLECTIC: bool>(
     let out = to_x.iter_mut().zip(to_v.iter_mut());
     for (i, ((to_x, to_v), (((x, v), &w), fi))) in (first..).zip(out.zip(x.iter().zip(v).zip(w).zip(f))) {
         let (nv, nx) = if EARLY_EXIT {
-            let h = dt.checked_mul(w).ok_or(overflow_at(i))?;
-            let nv = add_scaled(*v, h, *fi).ok_or(overflow_at(i))?;
+            let nv = kick(*v, dt, w, *fi).ok_or(overflow_at(i))?;
             (nv, add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v }).ok_or(overflow_at(i))?)
         } else {
-            let (h, a) = dt.overflowing_mul(w);
-            let (nv, b) = add_scaled_flagged(*v, h, *fi);
+            let (nv, b) = kick_flagged(*v, dt, w, *fi);
             let (nx, c) = add_scaled_flagged(*x, dt, if SYMPLECTIC { nv } else { *v });
-            overflow |= a | b | c;
+            overflow |= b | c;
             (nv, nx)
         };
         if EARLY_EXIT {
@@ -254,7 +250,7 @@ fn overflow_error<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SYMP
         return e;
     }
     let particle = f.iter().zip(x).zip(v).zip(inv_mass).position(|(((f, x), v), &w)| {
-        let nv = dt.checked_mul(w).and_then(|h| add_scaled(*v, h, *f));
+        let nv = kick(*v, dt, w, *f);
         nv.and_then(|nv| add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v })).is_none()
     });
     StepError::Overflow { particle }

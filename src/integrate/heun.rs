@@ -1,6 +1,7 @@
 //! Heun's method, the explicit trapezoid rule.
 
 use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
+use crate::vector::{add, scale};
 use crate::{Force, Scalar, StepError};
 
 /// Heun's method (explicit trapezoid): an Euler predictor, then the average of the derivatives
@@ -39,27 +40,30 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Heun {
         let [f0, xp, vp, f1] = buffers::<S, D, 4>(scratch, position.len())?;
         let half = halve(dt)?;
         evaluate(forces, position, velocity, mass, f0)?;
-        // predictor; f0 becomes the first half of the new velocity, v + dt/2 f0 / m
+        // predictor; f0 becomes the acceleration a_k = f0 / m
         for (i, ((x, v), ((f0, &w), (xp, vp)))) in position
             .iter()
             .zip(velocity.iter())
             .zip(f0.iter_mut().zip(inv_mass).zip(xp.iter_mut().zip(vp.iter_mut())))
             .enumerate()
         {
-            let h = dt.checked_mul(w).ok_or(overflow(i))?;
-            *xp = axpy(*x, dt, *v).ok_or(overflow(i))?;
-            *vp = axpy(*v, h, *f0).ok_or(overflow(i))?;
-            *f0 = axpy(*v, half.checked_mul(w).ok_or(overflow(i))?, *f0).ok_or(overflow(i))?;
+            let e = overflow(i);
+            *f0 = scale(w, *f0).ok_or(e)?;
+            *xp = axpy(*x, dt, *v).ok_or(e)?;
+            *vp = axpy(*v, dt, *f0).ok_or(e)?;
         }
         evaluate(forces, xp, vp, mass, f1)?;
-        for (i, ((x, v), ((f1, &w), (xp, (vp, f0))))) in position
+        // corrector: each sum (of two velocities, of two accelerations) rounds once
+        for (i, ((x, v), ((f1, &w), (xp, (vp, a0))))) in position
             .iter()
             .zip(velocity.iter())
             .zip(f1.iter().zip(inv_mass).zip(xp.iter_mut().zip(vp.iter_mut().zip(f0.iter()))))
             .enumerate()
         {
-            *xp = axpy(axpy(*x, half, *v).ok_or(overflow(i))?, half, *vp).ok_or(overflow(i))?;
-            *vp = axpy(*f0, half.checked_mul(w).ok_or(overflow(i))?, *f1).ok_or(overflow(i))?;
+            let e = overflow(i);
+            let a = add(*a0, scale(w, *f1).ok_or(e)?).ok_or(e)?;
+            *xp = axpy(*x, half, add(*v, *vp).ok_or(e)?).ok_or(e)?;
+            *vp = axpy(*v, half, a).ok_or(e)?;
         }
         commit(position, velocity, xp, vp)
     }

@@ -1,6 +1,6 @@
 //! The explicit midpoint rule (RK2).
 
-use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
+use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, kick, overflow};
 use crate::{Force, Scalar, StepError};
 
 /// Explicit midpoint (second-order Runge-Kutta): a half Euler step to the midpoint, then the
@@ -47,7 +47,7 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Midpoint {
             .enumerate()
         {
             *xm = axpy(*x, half, *v).ok_or(overflow(i))?;
-            *vm = axpy(*v, half.checked_mul(w).ok_or(overflow(i))?, *f).ok_or(overflow(i))?;
+            *vm = kick(*v, half, w, *f).ok_or(overflow(i))?;
         }
         evaluate(forces, xm, vm, mass, f)?;
         for (i, ((x, v), ((f, &w), (xm, vm)))) in position
@@ -57,7 +57,7 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Midpoint {
             .enumerate()
         {
             *xm = axpy(*x, dt, *vm).ok_or(overflow(i))?;
-            *f = axpy(*v, dt.checked_mul(w).ok_or(overflow(i))?, *f).ok_or(overflow(i))?;
+            *f = kick(*v, dt, w, *f).ok_or(overflow(i))?;
         }
         commit(position, velocity, xm, f)
     }

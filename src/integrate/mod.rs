@@ -238,14 +238,40 @@ pub(crate) fn commit<S: Scalar, const D: usize>(
     Ok(())
 }
 
+/// `v + dt (w f)`, the velocity update of every explicit scheme: the acceleration `w f`
+/// first, then its increment over `dt`. Each product rounds once at the scalar's precision,
+/// so the relative error of the increment does not depend on `dt` (a coefficient `dt w`
+/// rounded to a fixed-point format would carry an error relative to `dt` itself: Q16.16
+/// holds `2^-10 / 3` with 6 significant bits).
+#[inline(always)]
+pub(crate) fn kick<S: Scalar, const D: usize>(v: [S; D], dt: S, w: S, f: [S; D]) -> Option<[S; D]> {
+    crate::vector::add_scaled(v, dt, crate::vector::scale(w, f)?)
+}
+
+/// [`kick`] with an overflow flag instead of an `Option`: `(value, false)` exactly when
+/// [`kick`] gives `Some(value)`; no branch.
+#[inline(always)]
+pub(crate) fn kick_flagged<S: Scalar, const D: usize>(v: [S; D], dt: S, w: S, f: [S; D]) -> ([S; D], bool) {
+    let mut out = v;
+    let mut overflow = false;
+    for (o, f) in out.iter_mut().zip(f) {
+        let (a, l) = w.overflowing_mul(f);
+        let (p, m) = dt.overflowing_mul(a);
+        let (r, n) = o.overflowing_add(p);
+        overflow |= l | m | n;
+        *o = r;
+    }
+    (out, overflow)
+}
+
 /// One component of an Euler step with overflow flags: `(x', v', overflow)` for
-/// `v' = v + (dt w) f` and `x' = x + dt v` (`SYMPLECTIC`: `x + dt v'`), each operation as
-/// [`vector::add_scaled`](crate::vector::add_scaled) computes it. Shared by the Euler kernels
-/// and the fused grid step, so that both compute the same bits.
+/// `v' = v + dt (w f)` and `x' = x + dt v` (`SYMPLECTIC`: `x + dt v'`), each operation as
+/// [`kick`] and [`vector::add_scaled`](crate::vector::add_scaled) compute it. Shared by the
+/// Euler kernels and the fused grid step, so that both compute the same bits.
 #[inline(always)]
 pub(crate) fn euler_component<S: Scalar, const SYMPLECTIC: bool>(x: S, v: S, w: S, f: S, dt: S) -> (S, S, bool) {
-    let (h, a) = dt.overflowing_mul(w);
-    let (p, b) = h.overflowing_mul(f);
+    let (acc, a) = w.overflowing_mul(f);
+    let (p, b) = dt.overflowing_mul(acc);
     let (nv, c) = v.overflowing_add(p);
     let (q, d) = dt.overflowing_mul(if SYMPLECTIC { nv } else { v });
     let (nx, e) = x.overflowing_add(q);

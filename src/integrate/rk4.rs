@@ -1,6 +1,7 @@
 //! The classic fourth-order Runge-Kutta method.
 
 use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
+use crate::vector::{add, scale};
 use crate::{Force, Scalar, StepError};
 
 /// Classic fourth-order Runge-Kutta on `Y = (x, v)`, `Y' = (v, f(x, v) / m)`:
@@ -40,21 +41,25 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Rk4 {
         let [sx, sv, xs, vs, f] = buffers::<S, D, 5>(scratch, position.len())?;
         let half = halve(dt)?;
         let two = S::ONE.checked_add(S::ONE).ok_or(StepError::Overflow { particle: None })?;
-        // The update is (dt * sum) / 6, not (dt / 6) * sum: in fixed point dt / 6 carries a
-        // rounding error of up to half a step of the format, which the sum would multiply by six.
         let six = two
             .checked_add(two)
             .and_then(|four| four.checked_add(two))
             .ok_or(StepError::Overflow { particle: None })?;
-        let sixth_of = |a: [S; D]| -> Option<[S; D]> {
-            let mut out = crate::vector::scale(dt, a)?;
+        // The sums hold increments, dt k1 + 2 dt k2 + 2 dt k3 + dt k4, not the derivatives
+        // k1 + 2 k2 + 2 k3 + k4: they are as large as the state's change over the step, not six
+        // times its derivative (which overflows a small-range format such as Q8.24 under an
+        // acceleration of 22), and no coefficient dt / 6 is rounded (in fixed point its error,
+        // up to half a step of the format, is large relative to dt). The division by six
+        // rounds once at the end.
+        let sixth = |a: [S; D]| -> Option<[S; D]> {
+            let mut out = a;
             for c in &mut out {
                 *c = c.checked_div(six)?;
             }
             Some(out)
         };
 
-        // Stage 1: sums start with k1; stage state Y + dt/2 k1.
+        // Stage 1: the sums start with dt k1; stage state Y + dt/2 k1.
         evaluate(forces, position, velocity, mass, f)?;
         for (i, ((x, v), ((f, &w), ((sx, sv), (xs, vs))))) in position
             .iter()
@@ -63,13 +68,13 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Rk4 {
             .enumerate()
         {
             let e = overflow(i);
-            let a = crate::vector::scale(w, *f).ok_or(e)?;
-            *sx = *v;
-            *sv = a;
+            let a = scale(w, *f).ok_or(e)?;
+            *sx = scale(dt, *v).ok_or(e)?;
+            *sv = scale(dt, a).ok_or(e)?;
             *xs = axpy(*x, half, *v).ok_or(e)?;
             *vs = axpy(*v, half, a).ok_or(e)?;
         }
-        // Stages 2 and 3: sums += 2 k; next stage state at dt/2 (after 2) and dt (after 3).
+        // Stages 2 and 3: the sums += 2 dt k; next stage state at dt/2 (after 2) and dt (after 3).
         for h in [half, dt] {
             evaluate(forces, xs, vs, mass, f)?;
             for (i, ((x, v), ((f, &w), ((sx, sv), (xs, vs))))) in position
@@ -79,14 +84,14 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Rk4 {
                 .enumerate()
             {
                 let e = overflow(i);
-                let a = crate::vector::scale(w, *f).ok_or(e)?;
-                *sx = axpy(*sx, two, *vs).ok_or(e)?;
-                *sv = axpy(*sv, two, a).ok_or(e)?;
+                let a = scale(w, *f).ok_or(e)?;
+                *sx = axpy(*sx, two, scale(dt, *vs).ok_or(e)?).ok_or(e)?;
+                *sv = axpy(*sv, two, scale(dt, a).ok_or(e)?).ok_or(e)?;
                 *xs = axpy(*x, h, *vs).ok_or(e)?;
                 *vs = axpy(*v, h, a).ok_or(e)?;
             }
         }
-        // Stage 4 and the update.
+        // Stage 4 and the update Y + (sum + dt k4) / 6.
         evaluate(forces, xs, vs, mass, f)?;
         for (i, ((x, v), ((f, &w), ((sx, sv), (xs, vs))))) in position
             .iter()
@@ -95,11 +100,11 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for Rk4 {
             .enumerate()
         {
             let e = overflow(i);
-            let a = crate::vector::scale(w, *f).ok_or(e)?;
-            let kx = crate::vector::add(*sx, *vs).ok_or(e)?;
-            let kv = crate::vector::add(*sv, a).ok_or(e)?;
-            *xs = crate::vector::add(*x, sixth_of(kx).ok_or(e)?).ok_or(e)?;
-            *vs = crate::vector::add(*v, sixth_of(kv).ok_or(e)?).ok_or(e)?;
+            let a = scale(w, *f).ok_or(e)?;
+            let dx = axpy(*sx, dt, *vs).ok_or(e)?;
+            let dv = axpy(*sv, dt, a).ok_or(e)?;
+            *xs = add(*x, sixth(dx).ok_or(e)?).ok_or(e)?;
+            *vs = add(*v, sixth(dv).ok_or(e)?).ok_or(e)?;
         }
         commit(position, velocity, xs, vs)
     }

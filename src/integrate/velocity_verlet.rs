@@ -1,6 +1,7 @@
 //! Velocity Verlet.
 
 use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
+use crate::vector::{add, scale};
 use crate::{Force, Scalar, StepError};
 
 /// Velocity Verlet: the position from a Taylor step, the velocity from the average of the
@@ -46,7 +47,7 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for VelocityVerlet {
         let [f0, nx, vp, f1] = buffers::<S, D, 4>(scratch, position.len())?;
         let half = halve(dt)?;
         evaluate(forces, position, velocity, mass, f0)?;
-        // f0 becomes the first half of the new velocity, v + dt/2 a_k
+        // f0 becomes the acceleration a_k = f0 / m
         for (i, ((x, v), ((f0, &w), (nx, vp)))) in position
             .iter()
             .zip(velocity.iter())
@@ -54,14 +55,19 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for VelocityVerlet {
             .enumerate()
         {
             let e = overflow(i);
-            let dv = crate::vector::scale(dt.checked_mul(w).ok_or(e)?, *f0).ok_or(e)?; // dt a_k
+            *f0 = scale(w, *f0).ok_or(e)?;
+            let dv = scale(dt, *f0).ok_or(e)?; // dt a_k
             *nx = axpy(axpy(*x, dt, *v).ok_or(e)?, half, dv).ok_or(e)?;
-            *vp = crate::vector::add(*v, dv).ok_or(e)?;
-            *f0 = axpy(*v, half.checked_mul(w).ok_or(e)?, *f0).ok_or(e)?;
+            *vp = add(*v, dv).ok_or(e)?;
         }
         evaluate(forces, nx, vp, mass, f1)?;
-        for (i, ((f1, &w), (vp, f0))) in f1.iter().zip(inv_mass).zip(vp.iter_mut().zip(f0.iter())).enumerate() {
-            *vp = axpy(*f0, half.checked_mul(w).ok_or(overflow(i))?, *f1).ok_or(overflow(i))?;
+        // v + dt/2 (a_k + a_{k+1}): the sum of the accelerations rounds once
+        for (i, ((f1, &w), (vp, (v, a0)))) in
+            f1.iter().zip(inv_mass).zip(vp.iter_mut().zip(velocity.iter().zip(f0.iter()))).enumerate()
+        {
+            let e = overflow(i);
+            let a = add(*a0, scale(w, *f1).ok_or(e)?).ok_or(e)?;
+            *vp = axpy(*v, half, a).ok_or(e)?;
         }
         commit(position, velocity, nx, vp)
     }
