@@ -219,7 +219,7 @@ fn non_convergence_is_an_error() {
 
     let mut be = BackwardEuler::default();
     sys.step(&mut be, 0.1).unwrap();
-    assert!(be.last_iterations > 3, "{}", be.last_iterations); // measured: 61
+    assert!(be.last_iterations > 3, "{}", be.last_iterations); // measured: 85
     // Pinned particles are exact: not moved, velocity kept.
     assert_eq!((sys.position(3), sys.velocity(3)), (Some([2.0, 2.0]), Some([0.0, 0.0])));
     // v' = v + dt f(x', v') / m and x' = x + dt v'.

@@ -126,3 +126,232 @@ fn rk4_runs_near_the_top_of_the_range() {
     check::<I8F24>(-100.0, 100.0, 1.0 / 256.0);
     check::<I16F16>(-5000.0, 10000.0, 1.0 / 1024.0);
 }
+
+/// A random nonlinear network: springs with rest lengths (stretched and compressed), isotropic
+/// and axial damping, anchors, one or two pinned particles, masses 0.5-3, gravity and drag, in
+/// 2D, from a seed. Built in `f64` and converted to each scalar, so that every scalar runs the
+/// same network (the parameters are multiples of 2^-10, exact in every format here).
+#[derive(Clone, Debug)]
+struct Network {
+    x: Vec<[f64; 2]>,
+    v: Vec<[f64; 2]>,
+    /// Mass, or 0 for pinned.
+    m: Vec<f64>,
+    /// (a, b, k, rest length, damping, axial damping)
+    springs: Vec<(usize, usize, f64, f64, f64, f64)>,
+    /// (particle, anchor point, k, b)
+    anchors: Vec<(usize, [f64; 2], f64, f64)>,
+    gravity: [f64; 2],
+    drag: f64,
+}
+
+/// The xorshift generator of the tests, on [0, 1) rounded to multiples of 2^-10.
+struct Rng(u64);
+
+impl Rng {
+    fn unit(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 11) % 1024) as f64 / 1024.0
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+    fn index(&mut self, n: usize) -> usize {
+        ((self.unit() * n as f64) as usize).min(n - 1)
+    }
+}
+
+/// The committed seeds of the random networks.
+const SEEDS: [u64; 6] = [0x9e37_79b9, 0x2545_f491, 0x6c8e_9cf5, 0x1b87_3593, 0xcc9e_2d51, 0x85eb_ca6b];
+
+impl Network {
+    fn random(seed: u64) -> Self {
+        let mut rng = Rng(seed.wrapping_mul(0x2545_f491_4f6c_dd1d) | 1);
+        for _ in 0..8 {
+            rng.unit();
+        }
+        let n = 6 + rng.index(11); // 6..=16 particles
+        let x: Vec<[f64; 2]> = (0..n).map(|_| [rng.range(-2.0, 2.0), rng.range(-2.0, 2.0)]).collect();
+        let pinned = 1 + rng.index(2);
+        // pinned particles at rest (a pinned particle keeps its velocity, and a constant
+        // velocity makes every step round `x + dt v` the same way: see
+        // `constant_velocity_drift_is_bounded`)
+        let v: Vec<[f64; 2]> =
+            (0..n).map(|i| if i < pinned { [0.0; 2] } else { [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)] }).collect();
+        let m: Vec<f64> = (0..n).map(|i| if i < pinned { 0.0 } else { rng.range(0.5, 3.0) }).collect();
+        let mut springs = Vec::new();
+        for a in 0..n {
+            // a chain through every particle plus one random extra spring each
+            for b in [(a + 1) % n, rng.index(n)] {
+                if a == b || springs.iter().any(|s: &(usize, usize, f64, f64, f64, f64)| (s.0, s.1) == (b, a)) {
+                    continue;
+                }
+                let d = ((x[a][0] - x[b][0]).powi(2) + (x[a][1] - x[b][1]).powi(2)).sqrt();
+                let rest = ((d * rng.range(0.7, 1.3)) * 1024.0).round() / 1024.0;
+                springs.push((a, b, rng.range(5.0, 40.0), rest, rng.range(0.0, 0.5), rng.range(0.0, 1.0)));
+            }
+        }
+        let anchors = (0..3)
+            .map(|_| {
+                let i = pinned + rng.index(n - pinned);
+                (i, [rng.range(-2.0, 2.0), rng.range(-2.0, 2.0)], rng.range(1.0, 10.0), rng.range(0.0, 0.5))
+            })
+            .collect();
+        Self { x, v, m, springs, anchors, gravity: [0.0, -9.8125], drag: rng.range(0.05, 0.2) }
+    }
+
+    /// The same network with every length scaled by `2^-e` (positions, velocities, rest
+    /// lengths, anchor points, gravity; forces scale with them, times and masses do not): the
+    /// same motion, scaled, for formats of a smaller range.
+    fn scaled(&self, e: i32) -> Self {
+        let c = 2f64.powi(-e);
+        let mut out = self.clone();
+        out.x.iter_mut().chain(out.v.iter_mut()).flatten().for_each(|q| *q *= c);
+        out.springs.iter_mut().for_each(|sp| sp.3 *= c);
+        out.anchors.iter_mut().for_each(|a| a.1 = a.1.map(|q| q * c));
+        out.gravity = out.gravity.map(|g| g * c);
+        out
+    }
+}
+
+/// The forces of a network in scalar `S`.
+type NetworkForces<S> = (Vec<Spring<S>>, Vec<AnchorSpring<S, 2>>, Gravity<S, 2>, Drag<S>);
+
+fn build<S: Scalar>(net: &Network) -> DynSystem<S, NetworkForces<S>, 2> {
+    let particles: Vec<Particle<S, 2>> = (0..net.x.len())
+        .map(|i| {
+            let (x, v) = (net.x[i].map(s::<S>), net.v[i].map(s::<S>));
+            if net.m[i] == 0.0 { Particle::pinned(x, v) } else { Particle::free(x, v, s(net.m[i])) }.unwrap()
+        })
+        .collect();
+    let springs = net
+        .springs
+        .iter()
+        .map(|&(a, b, k, l, c, axial)| {
+            Spring::new(a, b, s(k))
+                .and_then(|sp| sp.with_rest_length(s(l)))
+                .and_then(|sp| sp.with_damping(s(c)))
+                .and_then(|sp| sp.with_axial_damping(s(axial)))
+                .unwrap()
+        })
+        .collect();
+    let anchors = net.anchors.iter().map(|&(i, p, k, b)| AnchorSpring::new(i, p.map(s), s(k), s(b)).unwrap()).collect();
+    let forces = (springs, anchors, Gravity::new(net.gravity.map(s)).unwrap(), Drag::new(s(net.drag)).unwrap());
+    DynSystem::new(&particles, forces).unwrap()
+}
+
+/// Runs a network for `T = 1` in steps of `dt`: positions in `f64`, the largest |x| and |v| seen,
+/// or the error.
+fn run_network<S: Scalar, I: Integrator<S, 2>>(
+    net: &Network,
+    integrator: &mut I,
+    dt: f64,
+) -> Result<(Vec<[f64; 2]>, f64), StepError> {
+    let mut sys = build::<S>(net);
+    let mut largest = 0.0_f64;
+    for _ in 0..(1.0 / dt).round() as usize {
+        sys.step(integrator, s(dt))?;
+        for (x, v) in sys.positions().iter().zip(sys.velocities()) {
+            for c in x.iter().chain(v) {
+                largest = largest.max(c.to_f64().abs());
+            }
+        }
+    }
+    Ok((sys.positions().iter().map(|p| p.map(Scalar::to_f64)).collect(), largest))
+}
+
+/// Largest position difference between two runs.
+fn deviation(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    a.iter().zip(b).flat_map(|(p, q)| p.iter().zip(q).map(|(x, y)| (x - y).abs())).fold(0.0, f64::max)
+}
+
+/// An integrator in every scalar (the implicit ones carry their scalar's settings).
+trait Scheme {
+    const NAME: &'static str;
+    type For<S: Scalar>: Integrator<S, 2> + Default;
+}
+
+macro_rules! scheme {
+    ($($marker:ident => $name:literal, $t:ty;)+) => {
+        $(
+            struct $marker;
+            impl Scheme for $marker {
+                const NAME: &'static str = $name;
+                type For<S: Scalar> = $t;
+            }
+        )+
+    };
+}
+scheme! {
+    Fe => "forward-euler", ForwardEuler;
+    Se => "symplectic-euler", SymplecticEuler;
+    Vv => "velocity-verlet", VelocityVerlet;
+    Mp => "midpoint", Midpoint;
+    He => "heun", Heun;
+    R4 => "rk4", Rk4;
+    Be => "backward-euler", BackwardEuler<S>;
+    Im => "implicit-midpoint", ImplicitMidpoint<S>;
+}
+
+/// The tolerance of scalar `S` against `f64` on the networks, made of the Q16.16 figure scaled
+/// by the format's resolution at the networks' size:
+/// - Q16.16: 3e-3. Each step rounds every increment to half a unit (2^-17) and the implicit
+///   schemes stop Newton at the residual's rounding floor; over `T = 1` and up to 512 steps
+///   these add up, partly cancelling, and the network's sensitivity amplifies them (measured
+///   at most 2.4e-3, velocity Verlet at `dt = 2^-9`; Forward Euler 3.0e-4);
+/// - Q8.24 runs the network scaled by 2^-5 (its range is 128): 8 bits finer and 5 bits
+///   smaller, the Q16.16 tolerance times 2^-8 (measured at most 8.7e-6);
+/// - f32: 24 significant bits at |x| < 16, at most 2^-20 a unit, 16 times finer than Q16.16
+///   (measured at most 1.1e-5).
+fn tolerance<S: Scalar>() -> f64 {
+    match S::NAME {
+        "q16.16" => 3e-3,
+        "q8.24" => 3e-3 / 256.0,
+        "f32" => 3e-3 / 16.0,
+        other => panic!("no tolerance for {other}"),
+    }
+}
+
+/// Each scalar against `f64` on the committed random networks, every integrator, at
+/// `dt = 2^-7, 2^-8, 2^-9`: the `f64` run stays within a hundredth of the fixed-point range
+/// (checked), the scalar's run must succeed (no overflow, no failure to converge) and stay
+/// within its tolerance. The failures (25 of 54 Q16.16 implicit runs overflowed) are
+/// among these cases.
+fn networks_agree_with_f64<S: Scalar>((): ()) {
+    fn each<S: Scalar, I: Scheme>(worst: &mut Vec<String>) {
+        let mut largest_dev = 0.0_f64;
+        for &seed in &SEEDS {
+            let net = Network::random(seed);
+            let net = if S::NAME == "q8.24" { net.scaled(5) } else { net };
+            for e in [7, 8, 9] {
+                let dt = 2f64.powi(-e);
+                let case = format!("{} {} seed {seed:#x} dt 2^-{e}", I::NAME, S::NAME);
+                let (want, largest) = run_network::<f64, I::For<f64>>(&net, &mut Default::default(), dt)
+                    .unwrap_or_else(|err| panic!("{case}: f64: {err}"));
+                if S::IS_FIXED {
+                    let range = S::from_f64(1e9).map_or(if S::NAME == "q8.24" { 128.0 } else { 32768.0 }, |_| f64::MAX);
+                    assert!(largest < range / 100.0, "{case}: the f64 run reaches {largest}");
+                }
+                let (got, _) = run_network::<S, I::For<S>>(&net, &mut Default::default(), dt)
+                    .unwrap_or_else(|err| panic!("{case}: {err}"));
+                let dev = deviation(&got, &want);
+                largest_dev = largest_dev.max(dev);
+                assert!(dev <= tolerance::<S>(), "{case}: deviation {dev:.2e}");
+            }
+        }
+        worst.push(format!("{} {}: {largest_dev:.2e}", I::NAME, S::NAME));
+    }
+    let mut worst = Vec::new();
+    each::<S, Fe>(&mut worst);
+    each::<S, Se>(&mut worst);
+    each::<S, Vv>(&mut worst);
+    each::<S, Mp>(&mut worst);
+    each::<S, He>(&mut worst);
+    each::<S, R4>(&mut worst);
+    each::<S, Be>(&mut worst);
+    each::<S, Im>(&mut worst);
+    eprintln!("largest deviations from f64: {worst:#?}");
+}
+per_scalar!(networks_agree_with_f64 { f32: f32 => (), q16_16: I16F16 => (), q8_24: I8F24 => () });

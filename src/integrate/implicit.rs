@@ -12,12 +12,38 @@ use crate::{Force, Scalar, State, StepError};
 /// `R(v') = M (v' - v) - h f(x + h v', v') = 0`. Each Newton iteration solves
 /// `(M - h df/dv - h^2 df/dx) dv = -R` by conjugate gradients (matrix-free, through
 /// [`Force::jacobian_product`]); pinned particles' rows are removed exactly (their velocity is
-/// not an unknown). The step converges when the residual in velocity units, `max |R_i| / m_i`,
-/// is at most `tolerance * max(1, max |v'_i|)`; if that takes more than `newton_iterations`
-/// iterations (halvings of a Newton step that increased the residual count as iterations) the
-/// step fails with [`StepError::NotConverged`] and the state is unchanged. Each CG
-/// solve stops when its residual norm has fallen by `cg_tolerance` or after `cg_iterations`
-/// iterations (an inexact Newton step is fine: the Newton test above decides).
+/// not an unknown).
+///
+/// Newton iterates to the scalar's resolution, not to a tolerance: stopping at a tolerance
+/// leaves every step short of its solution in the same direction (towards the old velocity),
+/// an error that adds up over steps and grows as `dt` shrinks. The step has converged when
+/// - the residual in velocity units is within its own rounding floor: every component
+///   `|R_i| <= eps` (fixed point: `h f` and `m (v' - v)` round to half a unit each) or
+///   `|R_i| <= eps (|h f_i| + |m_i (v'_i - v_i)|)` (floats), `eps` the scalar's resolution at
+///   1; or
+/// - the last Newton correction was at most `4 eps` (times `max(1, max |v'_i|)` in floats);
+/// - or Newton stagnates (four iterations, halvings included, without reducing the residual,
+///   or a correction halved down to one unit that does not; the floor is then the rounding of
+///   the forces themselves, e.g. `l - L` of a stiff spring with rest length) at a residual of
+///   at most `tolerance` (times `max(1, max |v'_i|)` in floats): the best iterate is the step.
+///
+/// A stagnated solve above `tolerance`, or more than `newton_iterations` iterations (halvings
+/// of a Newton step that increased the residual count as iterations) with a residual above
+/// `tolerance`, fail with [`StepError::NotConverged`] and the state is unchanged. An iterate
+/// that overflows the fixed-point format is a Newton step that went too far: it is halved, and
+/// if eight halvings do not help the step fails with `NotConverged`, never with
+/// [`StepError::Overflow`] (which is reserved for the state the step starts from).
+///
+/// Each CG solve starts from its right-hand side scaled by a power of two to a largest
+/// component in `[1/2, 1)` and stops when its residual norm has fallen by `cg_tolerance`, its
+/// largest component is at most `4 eps`, it stagnates or diverges in rounding noise, or after
+/// `cg_iterations` iterations; it never returns an iterate whose residual grew out of the
+/// rounding floor (an inexact Newton step is fine: the Newton test above decides).
+///
+/// Accuracy: each step is solved to the rounding floor of its residual, so the implicit
+/// schemes add no error of their own beyond the scalar's rounding (tests/numerics.rs: on
+/// random nonlinear networks, f32 and Q8.24 within 5e-6 and Q16.16 within 1.5e-3 of f64, as
+/// the explicit schemes are).
 ///
 /// # Examples
 ///
@@ -27,7 +53,7 @@ use crate::{Force, Scalar, State, StepError};
 /// assert_eq!((s.newton_iterations, s.cg_iterations), (100, 200));
 /// assert!(s.tolerance < 1e-9);
 /// let q = SolverSettings::<fixed::types::I16F16>::default();
-/// assert_eq!(q.tolerance.to_bits(), 16); // 16 ulp: fixed point cannot do much better
+/// assert_eq!(q.tolerance.to_bits(), 64); // accepted at stagnation: 64 units of rounding noise
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -36,7 +62,8 @@ pub struct SolverSettings<S> {
     pub newton_iterations: u32,
     /// Conjugate-gradient iterations allowed per Newton iteration.
     pub cg_iterations: u32,
-    /// Newton tolerance (relative, with a floor of 1, on the velocity-unit residual).
+    /// The largest velocity-unit residual a stagnated (or capped) Newton solve accepts;
+    /// relative, with a floor of 1, in floats; absolute in fixed point.
     pub tolerance: S,
     /// Relative reduction of the CG residual norm at which a linear solve stops.
     pub cg_tolerance: S,
@@ -44,13 +71,14 @@ pub struct SolverSettings<S> {
 
 impl<S: Scalar> Default for SolverSettings<S> {
     /// 100 Newton and 200 CG iterations (a stiff spring with rest length, compressed during the
-    /// iteration, has its Jacobian clamped and can need dozens). Tolerances, with `eps` the scalar's resolution at 1:
-    /// floats `eps^(2/3)` (f64 3.7e-11, f32 2.4e-5) and `eps^(1/2)` for CG; fixed point 16 `eps`
-    /// (Q16.16 2.4e-4), a few times the rounding floor of the residual, and 4 `eps` for CG.
+    /// iteration, has its Jacobian clamped and can need dozens). Tolerances, with `eps` the
+    /// scalar's resolution at 1: floats `eps^(2/3)` (f64 3.7e-11, f32 2.4e-5) and `eps^(1/2)`
+    /// for CG; fixed point 64 `eps` (Q16.16 9.8e-4), the rounding noise of a residual summed
+    /// over a few springs, and 4 `eps` for CG.
     fn default() -> Self {
         let eps = S::EPSILON.to_f64();
         let (newton, cg) =
-            if S::IS_FIXED { (16.0 * eps, 4.0 * eps) } else { (libm::pow(eps, 2.0 / 3.0), libm::sqrt(eps)) };
+            if S::IS_FIXED { (64.0 * eps, 4.0 * eps) } else { (libm::pow(eps, 2.0 / 3.0), libm::sqrt(eps)) };
         let pick = |t: f64| S::from_f64(t).unwrap_or(S::EPSILON);
         Self { newton_iterations: 100, cg_iterations: 200, tolerance: pick(newton), cg_tolerance: pick(cg) }
     }
@@ -73,54 +101,75 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let h2 = h.checked_mul(h).ok_or(none)?;
     let (cx, cv) = (S::ZERO.checked_sub(h2).ok_or(none)?, S::ZERO.checked_sub(h).ok_or(none)?);
     vn.copy_from_slice(velocity.get(..vn.len()).ok_or(none)?);
+    let frozen = (position, velocity, mass, inv_mass);
+    let not_converged = StepError::NotConverged { iterations: settings.newton_iterations };
     // Residual at the last accepted iterate, and halvings of the current Newton step so far.
     let mut accepted: Option<S> = None;
     let mut halvings = 0;
+    // The last Newton correction was within the scalar's resolution of zero.
+    let mut resolved = false;
+    // Newton steps in a row that did not reduce the residual.
+    let mut stalls = 0;
     for iteration in 0..=settings.newton_iterations {
-        // x' = x + h v', f = f(x', v'), rhs r = h f - M (v' - v) (zero on pinned rows).
-        for (i, ((xn, vn), x)) in xn.iter_mut().zip(vn.iter()).zip(position).enumerate() {
-            *xn = axpy(*x, h, *vn).ok_or(overflow(i))?;
-        }
-        super::evaluate(forces, xn, vn, mass, f)?;
-        let mut worst = S::ZERO;
-        let mut finite = true;
-        let mut speed = S::ONE;
-        for (i, ((r, f), ((vn, v), (&m, &w)))) in
-            r.iter_mut().zip(f.iter()).zip(vn.iter().zip(velocity).zip(mass.iter().zip(inv_mass))).enumerate()
-        {
-            let e = overflow(i);
-            *r = if m == S::ZERO {
-                [S::ZERO; D]
-            } else {
-                sub(scale(h, *f).ok_or(e)?, scale(m, sub(*vn, *v).ok_or(e)?).ok_or(e)?).ok_or(e)?
-            };
-            for (rc, vc) in r.iter().zip(vn) {
-                let res = rc.checked_abs().ok_or(e)?.checked_mul(w).ok_or(e)?;
-                finite &= res.is_finite();
-                if res > worst {
-                    worst = res;
+        let worst = match residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r]) {
+            Ok((worst, speed)) => {
+                // Converged: within the residual's rounding floor, or after a correction at the
+                // resolution; at the iteration cap, within the tolerance.
+                let last = iteration == settings.newton_iterations;
+                if resolved
+                    || worst == S::ZERO
+                    || (last && worst <= settings.tolerance.checked_mul(speed).ok_or(none)?)
+                {
+                    return Ok(iteration);
                 }
-                let s = vc.checked_abs().ok_or(e)?;
-                if s > speed {
-                    speed = s;
-                }
+                Some(worst)
             }
-        }
-        if !finite {
-            return Err(StepError::NonFinite {
-                particle: r.iter().position(|r| !crate::vector::is_finite(r)).unwrap_or(0),
-            });
-        }
-        if worst <= settings.tolerance.checked_mul(speed).ok_or(none)? {
-            return Ok(iteration);
-        }
+            // At a trial iterate (not the state the step starts from) an overflow belongs to
+            // the iterate, not to the system: the Newton step is halved as one that
+            // increased the residual.
+            Err(StepError::Overflow { .. }) if accepted.is_some() => None,
+            Err(e) => return Err(e),
+        };
         if iteration == settings.newton_iterations {
             break;
         }
         // Backtracking: a Newton step that increased the residual is halved (up to 8 times)
         // before the next linear solve; far from the solution of a stiff nonlinear spring, full
         // steps can overshoot.
-        if accepted.is_some_and(|a| worst > a) && halvings < 8 {
+        let increased = worst.is_none_or(|w| accepted.is_some_and(|a| w > a));
+        let reduced = worst.is_some_and(|w| accepted.is_none_or(|a| w < a));
+        stalls = if reduced { 0 } else { stalls + 1 };
+        if let (Some(best), false) = (accepted, reduced) {
+            // Stagnation: four Newton steps in a row (halvings included) that do not reduce
+            // the residual, or a correction halved down to one unit of resolution that does
+            // not: the accepted iterate cannot be improved in this scalar (the residual's
+            // floor is the rounding of the force itself, e.g. `l - L` of a stiff spring with
+            // rest length). It
+            // is the solution when within the tolerance, and the step returns it; a correction
+            // at the resolution that fails above the tolerance means the solver cannot reach
+            // it here.
+            let fastest = largest(vn).ok_or(none)?;
+            let speed = if S::IS_FIXED || fastest < S::ONE { S::ONE } else { fastest };
+            let noise = settings.tolerance.checked_mul(speed).ok_or(none)?;
+            let resolution = largest(dv).is_some_and(|l| l <= S::EPSILON.checked_mul(speed).unwrap_or(l));
+            if stalls >= 4 || resolution {
+                if best <= noise {
+                    if worst.is_some_and(|w| w <= best) {
+                        return Ok(iteration);
+                    }
+                    // back to the accepted iterate (`vn` is it plus the current correction)
+                    for (vn, dv) in vn.iter_mut().zip(dv.iter()) {
+                        *vn = sub(*vn, *dv).unwrap_or(*vn);
+                    }
+                    residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r])?;
+                    return Ok(iteration);
+                }
+                if resolution {
+                    return Err(not_converged);
+                }
+            }
+        }
+        if accepted.is_some() && increased && halvings < 8 {
             halvings += 1;
             for (i, (vn, dv)) in vn.iter_mut().zip(dv.iter_mut()).enumerate() {
                 for (v, d) in vn.iter_mut().zip(dv.iter_mut()) {
@@ -130,27 +179,129 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             }
             continue;
         }
+        // Eight halvings did not make the iterate computable: the solver cannot go on.
+        let worst = worst.ok_or(not_converged)?;
         accepted = Some(worst);
         halvings = 0;
-        conjugate_gradient(settings, State { position: xn, velocity: vn, mass }, forces, (cx, cv), [r, p, f, dv])?;
-        for (i, (vn, dv)) in vn.iter_mut().zip(dv.iter()).enumerate() {
-            *vn = crate::vector::add(*vn, *dv).ok_or(overflow(i))?;
+        let taken =
+            conjugate_gradient(settings, State { position: xn, velocity: vn, mass }, forces, (cx, cv), [r, p, f, dv])?;
+        // A correction of at most one unit of resolution (relative to the speed, in floats)
+        // from a solve that took a step: the iterate after it cannot be improved in this
+        // scalar, whatever its residual's rounding floor is.
+        let fastest = largest(vn).ok_or(none)?;
+        let speed = if S::IS_FIXED || fastest < S::ONE { S::ONE } else { fastest };
+        let unit = scaled(S::EPSILON, 4).and_then(|u| u.checked_mul(speed)).ok_or(none)?;
+        resolved = taken > 0 && largest(dv).is_some_and(|l| l <= unit);
+        // v' + dv, with dv halved until the sum fits (a step that overflows the format is no
+        // better than one that increases the residual).
+        let mut fits = false;
+        for _ in 0..=8 {
+            fits = vn.iter().zip(dv.iter()).all(|(vn, dv)| crate::vector::add(*vn, *dv).is_some());
+            if fits {
+                break;
+            }
+            for d in dv.iter_mut().flatten() {
+                *d = crate::force::half(*d).ok_or(none)?;
+            }
+        }
+        if !fits {
+            return Err(not_converged);
+        }
+        for (vn, dv) in vn.iter_mut().zip(dv.iter()) {
+            *vn = crate::vector::add(*vn, *dv).unwrap_or(*vn);
         }
     }
     Err(StepError::NotConverged { iterations: settings.newton_iterations })
 }
 
+/// The Newton residual at the iterate `vn`: writes `xn = x + h vn`, `f = f(xn, vn)` and
+/// `r = h f - M (vn - v)` (zero on pinned rows), and returns the largest residual in velocity
+/// units beyond the residual's own rounding floor, `max (|r_i| - floor_i) / m_i` (fixed point:
+/// `floor_i = eps`; floats: `eps (|h f_i| + |m_i (vn_i - v_i)|)`), with the scale the tolerance applies to: `max(1, max |vn_i|)` for
+/// floats (relative precision), 1 for fixed point (absolute resolution).
+fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
+    (position, velocity, mass, inv_mass): Frozen<'_, S, D>,
+    forces: &F,
+    h: S,
+    vn: &[[S; D]],
+    [xn, f, r]: [&mut [[S; D]]; 3],
+) -> Result<(S, S), StepError> {
+    for (i, ((xn, vn), x)) in xn.iter_mut().zip(vn.iter()).zip(position).enumerate() {
+        *xn = axpy(*x, h, *vn).ok_or(overflow(i))?;
+    }
+    super::evaluate(forces, xn, vn, mass, f)?;
+    let mut worst = S::ZERO;
+    let mut finite = true;
+    let mut speed = S::ONE;
+    for (i, ((r, f), ((vn, v), (&m, &w)))) in
+        r.iter_mut().zip(f.iter()).zip(vn.iter().zip(velocity).zip(mass.iter().zip(inv_mass))).enumerate()
+    {
+        let e = overflow(i);
+        let (hf, mdv) = if m == S::ZERO {
+            ([S::ZERO; D], [S::ZERO; D])
+        } else {
+            (scale(h, *f).ok_or(e)?, scale(m, sub(*vn, *v).ok_or(e)?).ok_or(e)?)
+        };
+        *r = sub(hf, mdv).ok_or(e)?;
+        for ((rc, vc), (hf, mdv)) in r.iter().zip(vn).zip(hf.iter().zip(&mdv)) {
+            // |r| less its own rounding floor (fixed point: `h f` and `m (v' - v)` round to
+            // half a unit each; floats: to half a unit of their magnitudes), in velocity units
+            let floor = if S::IS_FIXED {
+                S::EPSILON
+            } else {
+                S::EPSILON
+                    .checked_mul(hf.checked_abs().ok_or(e)?.checked_add(mdv.checked_abs().ok_or(e)?).ok_or(e)?)
+                    .ok_or(e)?
+            };
+            finite &= rc.is_finite();
+            let excess = rc.checked_abs().ok_or(e)?.checked_sub(floor).ok_or(e)?;
+            let res = if excess > S::ZERO { excess.checked_mul(w).ok_or(e)? } else { S::ZERO };
+            finite &= res.is_finite();
+            if res > worst {
+                worst = res;
+            }
+            let s = vc.checked_abs().ok_or(e)?;
+            if !S::IS_FIXED && s > speed {
+                speed = s;
+            }
+        }
+    }
+    if !finite {
+        return Err(StepError::NonFinite {
+            particle: r.iter().position(|r| !crate::vector::is_finite(r)).unwrap_or(0),
+        });
+    }
+    Ok((worst, speed))
+}
+
 /// Solves `(M + cv df/dv + cx df/dx) dv = r` (`cx = -h^2`, `cv = -h`) by conjugate gradients,
 /// pinned rows held at zero. `r` is consumed as the CG residual, `ap` is scratch.
+///
+/// The right-hand side is first scaled by a power of two so that its largest component is in
+/// `[1/2, 1)`; then the iteration stops at the first of:
+/// - the residual norm has fallen by `cg_tolerance` (`rr <= cg_tolerance^2 rr_0`);
+/// - the largest residual component is at most `4 eps` (`eps` the scalar's resolution at 1):
+///   in fixed point each component is rounded to half a unit, so the residual cannot get
+///   smaller, and iterating on rounding noise makes it grow until an inner product overflows;
+/// - an iteration would make the residual norm larger than the smallest it has been while
+///   that residual is within `64 eps` of the resolution (stagnation: the iteration is not
+///   taken), or more than 1024 times larger (divergence);
+/// - an operation of the iteration overflows, or `p . A p <= 0` (not positive definite
+///   along `p`, or underflow): the iteration is not taken.
+///
+/// The iterate returned is therefore never one whose residual grew out of the rounding floor,
+/// and an iteration never fails: a solve that stops early is an inexact Newton step, and the
+/// Newton test decides. Returns the iterations taken.
 fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     settings: &SolverSettings<S>,
     state: State<'_, S, D>,
     forces: &F,
     (cx, cv): (S, S),
     [r, p, ap, dv]: [&mut [[S; D]]; 4],
-) -> Result<(), StepError> {
+) -> Result<u32, StepError> {
     let none = StepError::Overflow { particle: None };
     dv.fill([S::ZERO; D]);
+    let mut taken = 0;
     // CG is linear in the right-hand side: scale it by 2^k so that its largest component is in
     // [1/2, 1), solve, and scale back. Exact for floats (powers of two); in fixed point it keeps
     // the inner products (sums of squares) from underflowing to zero, and in floats from
@@ -161,40 +312,132 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     for (p, r) in p.iter_mut().zip(r.iter()) {
         *p = *r;
     }
+    let eps = S::EPSILON;
+    let floor = scaled(eps, 4).ok_or(none)?;
+    let noise = scaled(eps, 64).ok_or(none)?;
     let mut rr = dot_all(r, r)?;
     let stop = rr.checked_mul(settings.cg_tolerance.checked_mul(settings.cg_tolerance).ok_or(none)?).ok_or(none)?;
+    let mut best = rr;
     for _ in 0..settings.cg_iterations {
-        if rr <= stop || rr == S::ZERO {
+        if rr <= stop || rr == S::ZERO || largest(r).is_none_or(|l| l <= floor) {
             break;
         }
-        // ap = J p
-        for (i, (ap, (p, &m))) in ap.iter_mut().zip(p.iter().zip(state.mass)).enumerate() {
-            *ap = scale(m, *p).ok_or(overflow(i))?;
+        let Some((alpha, next)) = cg_trial(state, forces, (cx, cv), (r, p, ap, dv)) else {
+            break;
+        };
+        let stagnant = next > best && largest_after(r, ap, alpha).is_none_or(|l| l <= noise);
+        let diverging = shrunk(next, 10).is_some_and(|n| n > best);
+        if stagnant || diverging {
+            break;
         }
-        forces.jacobian_product(&state, cx, cv, p, ap)?;
-        for (ap, &m) in ap.iter_mut().zip(state.mass) {
-            if m == S::ZERO {
-                *ap = [S::ZERO; D];
-            }
-        }
-        let pap = dot_all(p, ap)?;
-        if pap.partial_cmp(&S::ZERO) != Some(core::cmp::Ordering::Greater) {
-            break; // not positive definite along p (or underflow): keep the iterate so far
-        }
-        let alpha = rr.checked_div(pap).ok_or(none)?;
+        // Take the iteration: every operation below succeeded in the trial.
         let neg_alpha = S::ZERO.checked_sub(alpha).ok_or(none)?;
         for (i, ((dv, r), (p, ap))) in dv.iter_mut().zip(r.iter_mut()).zip(p.iter().zip(ap.iter())).enumerate() {
             *dv = add_scaled(*dv, alpha, *p).ok_or(overflow(i))?;
             *r = add_scaled(*r, neg_alpha, *ap).ok_or(overflow(i))?;
         }
-        let next = dot_all(r, r)?;
-        let beta = if rr == S::ZERO { S::ZERO } else { next.checked_div(rr).ok_or(none)? };
+        taken += 1;
+        let beta = if rr == S::ZERO { S::ZERO } else { next.checked_div(rr).unwrap_or(S::ZERO) };
         rr = next;
-        for (i, (p, r)) in p.iter_mut().zip(r.iter()).enumerate() {
-            *p = add_scaled(*r, beta, *p).ok_or(overflow(i))?;
+        if rr < best {
+            best = rr;
+        }
+        // A direction that overflows ends the solve with the iterate so far.
+        let mut ok = true;
+        for (p, r) in p.iter_mut().zip(r.iter()) {
+            let Some(q) = add_scaled(*r, beta, *p) else {
+                ok = false;
+                break;
+            };
+            *p = q;
+        }
+        if !ok {
+            break;
         }
     }
-    rescale(dv, -doublings)
+    rescale(dv, -doublings)?;
+    Ok(taken)
+}
+
+/// The CG residual, direction, product buffer and iterate of a trial iteration.
+type Trial<'a, S, const D: usize> = (&'a [[S; D]], &'a [[S; D]], &'a mut [[S; D]], &'a [[S; D]]);
+
+/// One CG iteration computed without being taken: `ap = A p`, the step `alpha = rr / p.Ap` and
+/// the next residual's `r.r`, or `None` when an operation overflows or `p.Ap <= 0`.
+fn cg_trial<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
+    state: State<'_, S, D>,
+    forces: &F,
+    (cx, cv): (S, S),
+    (r, p, ap, dv): Trial<'_, S, D>,
+) -> Option<(S, S)> {
+    for (ap, (p, &m)) in ap.iter_mut().zip(p.iter().zip(state.mass)) {
+        *ap = scale(m, *p)?;
+    }
+    forces.jacobian_product(&state, cx, cv, p, ap).ok()?;
+    for (ap, &m) in ap.iter_mut().zip(state.mass) {
+        if m == S::ZERO {
+            *ap = [S::ZERO; D];
+        }
+    }
+    let pap = dot_all(p, ap).ok()?;
+    if pap.partial_cmp(&S::ZERO) != Some(core::cmp::Ordering::Greater) {
+        return None;
+    }
+    let rr = dot_all(r, r).ok()?;
+    let alpha = rr.checked_div(pap)?;
+    let neg_alpha = S::ZERO.checked_sub(alpha)?;
+    let mut next = S::ZERO;
+    for ((dv, r), (p, ap)) in dv.iter().zip(r.iter()).zip(p.iter().zip(ap.iter())) {
+        add_scaled(*dv, alpha, *p)?;
+        let nr = add_scaled(*r, neg_alpha, *ap)?;
+        next = next.checked_add(dot(nr, nr)?)?;
+    }
+    Some((alpha, next))
+}
+
+/// The largest component magnitude of `r`; `None` on overflow.
+fn largest<S: Scalar, const D: usize>(r: &[[S; D]]) -> Option<S> {
+    let mut out = S::ZERO;
+    for c in r.iter().flatten() {
+        let a = c.checked_abs()?;
+        if a > out {
+            out = a;
+        }
+    }
+    Some(out)
+}
+
+/// The largest component magnitude of `r - alpha ap`; `None` on overflow.
+fn largest_after<S: Scalar, const D: usize>(r: &[[S; D]], ap: &[[S; D]], alpha: S) -> Option<S> {
+    let neg_alpha = S::ZERO.checked_sub(alpha)?;
+    let mut out = S::ZERO;
+    for (r, ap) in r.iter().zip(ap) {
+        for c in add_scaled(*r, neg_alpha, *ap)? {
+            let a = c.checked_abs()?;
+            if a > out {
+                out = a;
+            }
+        }
+    }
+    Some(out)
+}
+
+/// `x / 2^k` by repeated halving (`None` on overflow, which halving never gives).
+fn shrunk<S: Scalar>(x: S, k: u32) -> Option<S> {
+    let mut out = x;
+    for _ in 0..k {
+        out = crate::force::half(out)?;
+    }
+    Some(out)
+}
+
+/// `x * n` by repeated addition (exact; `None` on overflow).
+fn scaled<S: Scalar>(x: S, n: u32) -> Option<S> {
+    let mut out = S::ZERO;
+    for _ in 0..n {
+        out = out.checked_add(x)?;
+    }
+    Some(out)
 }
 
 /// Scales `r` by a power of two so that its largest component magnitude is in [1/2, 1)
