@@ -106,6 +106,11 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
     }
 
     /// The state and at least `buffers` scratch buffers (grown here when short), and the forces.
+    /// One scalar per particle for [`stability_bounds`](Self::stability_bounds).
+    fn row_buffer(&self) -> Vec<S> {
+        alloc::vec![S::ZERO; self.position.len()]
+    }
+
     fn workspace(&mut self, buffers: usize) -> (Workspace<'_, S, D>, &F) {
         self.grow_scratch(buffers);
         let ws = Workspace {

@@ -69,8 +69,8 @@ pub use force::{
     Spring, State,
 };
 pub use integrate::{
-    BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, Rk4, SolverSettings,
-    SymplecticEuler, VelocityVerlet, Workspace,
+    BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, Rk4, Scheme,
+    SolverSettings, SymplecticEuler, VelocityVerlet, Workspace,
 };
 pub use particle::Particle;
 pub use scalar::Scalar;

@@ -259,11 +259,38 @@ impl_float!(f64, u64, "f64", libm::sqrt);
 /// Round-half-to-even fixed-point product of raw bits `a * b >> frac`, `None` if the rounded
 /// result does not fit. Symmetric (`mul(-a, b) == -mul(a, b)`) and unbiased, unlike truncation,
 /// so rounding errors do not drift in one direction over many steps.
+/// The exact product `a b` of two `i32`, widened: `i64::from(a) * i64::from(b)`, except on
+/// ARMv6-M (Cortex-M0/M0+, the Arm targets without 32-bit atomics), which has no 32 x 32 -> 64
+/// multiply: there LLVM calls the general 64 x 64 `__aeabi_lmul` (about 45 instructions with
+/// its call), and [`wide_mul_halves`] does it inline in about 20 (measured on the M0 board: the
+/// Q16.16 lattice step 1683 -> see `firmware/budgets.txt`).
+#[inline(always)]
+fn wide_mul_i32(a: i32, b: i32) -> i64 {
+    if cfg!(all(target_arch = "arm", not(target_has_atomic = "32"))) {
+        wide_mul_halves(a, b)
+    } else {
+        i64::from(a) * i64::from(b)
+    }
+}
+
+/// `a b` from 16-bit halves, `a = ah 2^16 + al` with `ah` signed and `al` unsigned: four
+/// 32-bit products, none of which overflows (`|ah bh| <= 2^30`, `|ah bl|, |al bh| < 2^31`,
+/// `al bl < 2^32`), summed exactly in `i64`.
+#[inline(always)]
+#[allow(clippy::cast_possible_wrap, clippy::cast_sign_loss)]
+fn wide_mul_halves(a: i32, b: i32) -> i64 {
+    let (ah, al) = (a >> 16, (a & 0xffff) as u32);
+    let (bh, bl) = (b >> 16, (b & 0xffff) as u32);
+    let high = i64::from(ah * bh) << 32;
+    let middle = (i64::from(ah * bl as i32) + i64::from(al as i32 * bh)) << 16;
+    high + middle + i64::from(al * bl)
+}
+
 macro_rules! round_mul {
-    ($name:ident, $bits:ty, $wide:ty) => {
+    ($name:ident, $bits:ty, $wide:ty, $product:expr) => {
         #[inline(always)]
         fn $name(a: $bits, b: $bits, frac: u32) -> Option<$bits> {
-            let p = <$wide>::from(a) * <$wide>::from(b); // |a b| < 2^(2 bits - 2): no overflow
+            let p = $product(a, b); // |a b| < 2^(2 bits - 2): no overflow
             if frac == 0 {
                 return <$bits>::try_from(p).ok();
             }
@@ -276,17 +303,17 @@ macro_rules! round_mul {
         }
     };
 }
-round_mul!(mul_i32, i32, i64);
-round_mul!(mul_i64, i64, i128);
+round_mul!(mul_i32, i32, i64, wide_mul_i32);
+round_mul!(mul_i64, i64, i128, |a: i64, b: i64| i128::from(a) * i128::from(b));
 
 /// [`round_mul!`]'s product with an overflow flag instead of an `Option`, without a branch:
 /// `(bits, false)` exactly when the checked product is `Some(bits)`.
 macro_rules! round_mul_flag {
-    ($name:ident, $bits:ty, $wide:ty) => {
+    ($name:ident, $bits:ty, $wide:ty, $product:expr) => {
         #[inline(always)]
         #[allow(clippy::cast_possible_truncation)]
         fn $name(a: $bits, b: $bits, frac: u32) -> ($bits, bool) {
-            let p = <$wide>::from(a) * <$wide>::from(b);
+            let p = $product(a, b);
             let r = if frac == 0 {
                 p
             } else {
@@ -298,8 +325,8 @@ macro_rules! round_mul_flag {
         }
     };
 }
-round_mul_flag!(mul_flag_i32, i32, i64);
-round_mul_flag!(mul_flag_i64, i64, i128);
+round_mul_flag!(mul_flag_i32, i32, i64, wide_mul_i32);
+round_mul_flag!(mul_flag_i64, i64, i128, |a: i64, b: i64| i128::from(a) * i128::from(b));
 
 /// Round-half-to-even fixed-point quotient of raw bits `(a << frac) / b`, `None` if `b` is
 /// zero or the rounded result does not fit. Symmetric and unbiased, like [`round_mul!`].
@@ -556,6 +583,27 @@ mod tests {
             let (a, b) = (next(), next());
             check32(a as i32, b as i32);
             check64(a, b);
+        }
+    }
+
+    /// The Cortex-M0's product from 16-bit halves is the exact product, on edges and random
+    /// operands (it only runs on that target, so it is checked here directly).
+    #[test]
+    fn wide_product_from_halves_is_exact() {
+        let edges =
+            [0, 1, -1, 0xffff, -0xffff, 0x1_0000, -0x1_0000, 0x7fff_ffff, i32::MIN, i32::MIN + 1, 0x8000, -0x8000];
+        for &a in &edges {
+            for &b in &edges {
+                assert_eq!(wide_mul_halves(a, b), i64::from(a) * i64::from(b), "{a} * {b}");
+            }
+        }
+        let mut seed = 0x51f1_5eed_u64;
+        for _ in 0..1_000_000 {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let (a, b) = ((seed >> 32) as i32 >> (seed & 31), seed as i32);
+            assert_eq!(wide_mul_halves(a, b), i64::from(a) * i64::from(b), "{a} * {b}");
         }
     }
 

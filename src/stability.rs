@@ -13,12 +13,13 @@
 //!   comes without stiffness (drag), else 0.
 //!
 //! and takes, over that region of `(w^2, beta)`, the smallest limit of the integrator, found by
-//! running the integrator itself on that oscillator (in `f64`) and bisecting on the spectral
-//! radius of its amplification matrix. For a single damped oscillator the region is the one
-//! point `(k / m, b / m)`, so the limit is exact (e.g. `b / k` for Forward Euler when
-//! underdamped); for networks it is conservative.
+//! bisecting on the spectral radius of its amplification matrix on that oscillator
+//! ([`Scheme::amplification`], in `f64`). For a single damped mode the region is the one
+//! point `(k / m, b / m)` (a spring with axial damping along its axis: `(k / m, (b + c) / m)`;
+//! drag alone: `(0, c / m)`), so the limit is exact (e.g. `b / k` for Forward Euler when
+//! underdamped, `2 m / c` for drag); for networks it is conservative.
 
-use crate::{AnchorSpring, DampingProfile, Integrator, Particle, StepError, System};
+use crate::{DampingProfile, Scheme};
 
 /// Bounds on the modes of a configured system, from [`System::stability_bounds`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,22 +76,27 @@ impl StabilityBounds {
     /// (spectral radius of its amplification matrix at most `1 + 1e-12`): `f64::INFINITY` for
     /// unconditionally stable (implicit) schemes and for systems without stiffness or damping;
     /// a tiny value when practically no `dt` is stable (Forward Euler, midpoint or Heun on an
-    /// undamped spring, whose energy grows at any `dt`). Relative accuracy about 1e-10 at the
-    /// points sampled: the segment `beta = (b / k) w^2` for proportional damping (which makes a
-    /// single oscillator's limit exact), a 33 x 9 grid of the region otherwise.
+    /// undamped spring, whose energy grows at any `dt`); 0 for a scheme without an
+    /// [`amplification`](Scheme::amplification) matrix. At the points sampled it is the exact
+    /// limit less one part in 1e9 (so that bisection and rounding never put it above): the
+    /// segment `beta = (b / k) w^2` for proportional damping (which makes a single mode's limit
+    /// exact), a 33 x 9 grid of the region otherwise.
     ///
     /// # Examples
     ///
     /// ```
     /// use mote::{Rk4, StabilityBounds, SymplecticEuler};
     /// let undamped = StabilityBounds::oscillator(1.0, 4.0, 0.0); // w = 2
-    /// assert!((undamped.stable_dt::<SymplecticEuler>() - 1.0).abs() < 1e-9); // 2 / w
-    /// assert!((undamped.stable_dt::<Rk4>() - 2.0_f64.sqrt()).abs() < 1e-9); // 2 sqrt 2 / w
+    /// assert!((undamped.stable_dt::<SymplecticEuler>() - 1.0).abs() < 1e-8); // 2 / w
+    /// assert!((undamped.stable_dt::<Rk4>() - 2.0_f64.sqrt()).abs() < 1e-8); // 2 sqrt 2 / w
     /// ```
     #[must_use]
-    pub fn stable_dt<I: Integrator<f64, 1> + Default>(&self) -> f64 {
+    pub fn stable_dt<I: Scheme>(&self) -> f64 {
         if I::UNCONDITIONALLY_STABLE {
             return f64::INFINITY;
+        }
+        if I::amplification(1.0, 1.0, 0.0).is_none() {
+            return 0.0;
         }
         let omega2 = self.stiffness.max(0.0);
         let mut worst = f64::INFINITY;
@@ -107,38 +113,28 @@ impl StabilityBounds {
     }
 }
 
-/// The probe: one unit-mass particle on an anchor of stiffness `w2` and damping `beta`.
-type Probe = System<f64, [AnchorSpring<f64, 1>; 1], 1, 1, 8>;
-
-/// The spectral radius of integrator `I`'s amplification matrix on `x'' = -w2 x - beta x'`.
-fn spectral_radius<I: Integrator<f64, 1> + Default>(w2: f64, beta: f64, h: f64) -> f64 {
-    let column = |x: f64, v: f64| -> Result<(f64, f64), StepError> {
-        let particle = Particle::free([x], [v], 1.0).map_err(|_| StepError::InvalidTimeStep)?;
-        let anchor = AnchorSpring::new(0, [0.0], w2, beta).map_err(|_| StepError::InvalidTimeStep)?;
-        let mut probe: Probe =
-            System::new([particle], [anchor]).map_err(|_| StepError::InvalidTimeStep)?.with_scratch();
-        probe.step(&mut I::default(), h)?;
-        Ok((
-            probe.positions().first().map_or(f64::NAN, |p| p[0]),
-            probe.velocities().first().map_or(f64::NAN, |p| p[0]),
-        ))
-    };
-    let (Ok((a, c)), Ok((b, d))) = (column(1.0, 0.0), column(0.0, 1.0)) else {
+/// The spectral radius of integrator `I`'s amplification matrix on `x'' = -w2 x - beta x'`
+/// (infinity when it has none or it is not finite). The eigenvalues come from
+/// `(a - d)^2 + 4 b c`, not `trace^2 - 4 det`: for a mode of a free direction (`w2 = 0`) the
+/// latter cancels to rounding noise and puts the neutral eigenvalue 1 at `1 + 1e-10`.
+fn spectral_radius<I: Scheme>(w2: f64, beta: f64, h: f64) -> f64 {
+    let Some([[a, b], [c, d]]) = I::amplification(h, w2, beta) else {
         return f64::INFINITY;
     };
-    let trace = a + d;
-    let det = a * d - b * c;
-    let disc = trace * trace - 4.0 * det;
-    if disc >= 0.0 {
+    let half_trace = 0.5 * (a + d);
+    let disc = 0.25 * (a - d) * (a - d) + b * c;
+    let radius = if disc >= 0.0 {
         let root = libm::sqrt(disc);
-        libm::fabs(trace + root).max(libm::fabs(trace - root)) / 2.0
+        libm::fabs(half_trace + root).max(libm::fabs(half_trace - root))
     } else {
-        libm::sqrt(det.max(0.0))
-    }
+        // complex pair: |lambda|^2 = half_trace^2 - disc (the determinant)
+        libm::sqrt(half_trace * half_trace - disc)
+    };
+    if radius.is_finite() { radius } else { f64::INFINITY }
 }
 
 /// The first `h > 0` at which `I` becomes unstable on the mode `(w2, beta)`.
-fn mode_limit<I: Integrator<f64, 1> + Default>(w2: f64, beta: f64) -> f64 {
+fn mode_limit<I: Scheme>(w2: f64, beta: f64) -> f64 {
     // 1e-12 absorbs rounding for the symplectic schemes, whose radius is exactly 1 undamped.
     let stable = |h: f64| spectral_radius::<I>(w2, beta, h) <= 1.0 + 1e-12;
     let rate = libm::sqrt(w2).max(beta);
@@ -167,5 +163,41 @@ fn mode_limit<I: Integrator<f64, 1> + Default>(w2: f64, beta: f64) -> f64 {
             hi = mid;
         }
     }
-    lo
+    // The test above allows the radius 1 + 1e-12 (so that a symplectic scheme's exact 1 passes
+    // rounding), which can put `lo` a part in 1e12 above the exact limit: one part in 1e9 less
+    // is never above it.
+    lo * (1.0 - 1e-9)
+}
+
+/// The largest value of `S` at most `limit` seconds (see `stable_dt_as_scalar`).
+pub(crate) fn round_down<S: crate::Scalar>(limit: f64) -> Option<S> {
+    if limit.is_nan() || limit <= 0.0 || limit.is_infinite() {
+        return None;
+    }
+    // beyond the range: the largest power of two that fits
+    let mut target = limit;
+    let mut value = S::from_f64(target);
+    while value.is_none() && target > 1.0 {
+        target = libm::floor(target * 0.5);
+        value = S::from_f64(target);
+    }
+    let mut value = value?;
+    // from_f64 rounds to nearest: step down while above the limit (at most a few units)
+    for _ in 0..4 {
+        if value.to_f64() <= limit {
+            break;
+        }
+        let unit = if S::IS_FIXED { S::EPSILON } else { S::from_f64(value.to_f64() * S::EPSILON.to_f64())? };
+        value = value.checked_sub(unit)?;
+    }
+    if value.to_f64() > limit {
+        return None;
+    }
+    if value <= S::ZERO {
+        // the smallest positive value, when it is stable
+        return (S::EPSILON.to_f64() <= limit && S::IS_FIXED)
+            .then_some(S::EPSILON)
+            .or_else(|| S::from_f64(limit).filter(|v| *v > S::ZERO && v.to_f64() <= limit));
+    }
+    Some(value)
 }

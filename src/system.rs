@@ -175,35 +175,50 @@ macro_rules! system_api {
         }
 
         /// Bounds on the system's modes for the stability advisor, at the current state (springs
-        /// with rest length depend on it). Uses the scratch memory; the state is unchanged.
+        /// with rest length depend on it). Needs one scalar per particle of working memory: on
+        /// the stack for [`System`] (`N * size_of::<S>()` bytes), on the heap for `DynSystem`.
         ///
         /// # Errors
         ///
         /// [`StepError::Overflow`] on fixed-point overflow.
-        pub fn stability_bounds(&mut self) -> Result<crate::StabilityBounds, StepError> {
-            let (ws, forces) = self.workspace(1);
-            let state = State { position: ws.position, velocity: ws.velocity, mass: ws.mass };
-            // One scalar per particle: fits the first scratch buffer whatever D is.
-            let rows = ws.scratch.as_flattened_mut();
+        pub fn stability_bounds(&self) -> Result<crate::StabilityBounds, StepError> {
+            let state = self.state();
+            let mut buffer = self.row_buffer();
+            let rows: &mut [S] = buffer.as_mut();
             let mut bounds = [0.0_f64; 2];
             for (bound, derivative) in bounds.iter_mut().zip([crate::Derivative::Position, crate::Derivative::Velocity])
             {
                 rows.fill(S::ZERO);
-                forces.row_bounds(&state, derivative, rows)?;
-                for (row, &w) in rows.iter().zip(ws.inv_mass) {
+                self.forces.row_bounds(&state, derivative, rows)?;
+                for (row, &w) in rows.iter().zip(self.inv_mass.iter()) {
                     *bound = bound.max(row.to_f64() * w.to_f64());
                 }
             }
-            Ok(crate::StabilityBounds::new(bounds[0], bounds[1], forces.damping_profile()))
+            Ok(crate::StabilityBounds::new(bounds[0], bounds[1], self.forces.damping_profile()))
         }
 
-        /// The largest stable `dt` of integrator `I` for this system (see [`crate::StabilityBounds`]).
+        /// The largest stable `dt` of integrator `I` for this system, in seconds (see
+        /// [`crate::StabilityBounds`]): exact for a single damped mode, conservative for
+        /// networks; `f64::INFINITY` for unconditionally stable schemes.
         ///
         /// # Errors
         ///
         /// As [`stability_bounds`](Self::stability_bounds).
-        pub fn stable_dt<I: Integrator<f64, 1> + Default>(&mut self) -> Result<f64, StepError> {
+        pub fn stable_dt<I: Integrator<S, D>>(&self) -> Result<f64, StepError> {
             Ok(self.stability_bounds()?.stable_dt::<I>())
+        }
+
+        /// [`stable_dt`](Self::stable_dt) as a time step of the system's scalar: the largest
+        /// value of `S` at most the limit (rounded down, never up), clamped to the largest
+        /// representable power of two for a limit beyond the range; never zero when a
+        /// positive value of `S` is stable (`S::EPSILON` then for fixed point); `None` when no
+        /// positive `dt` is known to be stable or the scheme has no limit (implicit ones).
+        ///
+        /// # Errors
+        ///
+        /// As [`stability_bounds`](Self::stability_bounds).
+        pub fn stable_dt_as_scalar<I: Integrator<S, D>>(&self) -> Result<Option<S>, StepError> {
+            Ok(crate::stability::round_down::<S>(self.stable_dt::<I>()?))
         }
 
         /// Kinetic, potential and total energy and momentum at once.
@@ -337,6 +352,12 @@ impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize, const K: usize> 
         check_dt(dt)?;
         let (ws, forces) = self.workspace(I::SCRATCH);
         integrator.step(ws, forces, dt)
+    }
+
+    /// One scalar per particle for [`stability_bounds`](Self::stability_bounds).
+    #[allow(clippy::unused_self)] // the same call as `DynSystem`'s, whose size is in `self`
+    fn row_buffer(&self) -> [S; N] {
+        [S::ZERO; N]
     }
 
     /// The state and scratch as a [`Workspace`] (all `K` buffers; `K >= buffers` is checked at

@@ -97,7 +97,7 @@ fn fixed_size_systems_allocate_nothing() {
     assert_eq!(allocations_during(every_integrator::<f32>), 0);
     assert_eq!(allocations_during(every_integrator::<f64>), 0);
     assert_eq!(allocations_during(every_integrator::<I16F16>), 0);
-    let mut sys =
+    let sys =
         System::new([Particle::free([1.0_f64], [0.0], 1.0).unwrap()], [AnchorSpring::new(0, [0.0], 4.0, 0.4).unwrap()])
             .unwrap();
     assert_eq!(allocations_during(|| assert!(sys.stable_dt::<Rk4>().unwrap() > 1.0)), 0);

@@ -37,7 +37,7 @@ fn energy_ratio<I: Integrator<f64, 1>>(sys: &mut Osc, integrator: &mut I, dt: f6
 /// for every explicit integrator, damped and undamped.
 fn single_oscillator_bound_is_exact<I: Integrator<f64, 1> + Default>(expected: Option<f64>) {
     for (m, k, b) in [(1.0, 4.0, 0.4), (2.0, 50.0, 1.0), (1.0, 4.0, 0.0), (1.0, 1.0, 3.0)] {
-        let mut sys = oscillator(m, k, b);
+        let sys = oscillator(m, k, b);
         let limit = sys.stable_dt::<I>().unwrap();
         assert_eq!(limit, StabilityBounds::oscillator(m, k, b).stable_dt::<I>());
         if b == 0.0 && matches!(I::NAME, "forward-euler" | "midpoint" | "heun") {
@@ -122,8 +122,8 @@ fn seed_lattice_at_ninety_percent_stays_bounded() {
             sys.step(&mut I::default(), 0.9 * limit).unwrap();
         }
         let e = sys.diagnostics().unwrap().total;
-        println!("{}: lattice limit {limit:.5}, energy {e0:.4} -> {e:.4}", <I as Integrator<f64, 1>>::NAME);
-        assert!(e < e0, "{}: energy {e0} -> {e}", <I as Integrator<f64, 1>>::NAME);
+        println!("{}: lattice limit {limit:.5}, energy {e0:.4} -> {e:.4}", I::NAME);
+        assert!(e < e0, "{}: energy {e0} -> {e}", I::NAME);
     }
     run::<ForwardEuler>();
     run::<SymplecticEuler>();
@@ -184,4 +184,185 @@ fn the_guard_rejects_steps_above_the_limit() {
     assert_eq!(sys.positions(), &before[..]);
     sys.step(&mut guarded, limit).unwrap();
     assert_eq!(s::<f64>(limit), guarded.max_dt);
+}
+
+/// The matrix of one step of the integrator itself (its generic kernel, in f64) on the unit-mass
+/// oscillator `x'' = -w2 x - beta x'`, from its columns.
+fn step_matrix<I: Integrator<f64, 1> + Default>(h: f64, w2: f64, beta: f64) -> [[f64; 2]; 2] {
+    let column = |x: f64, v: f64| {
+        let mut sys =
+            System::new([Particle::free([x], [v], 1.0).unwrap()], [AnchorSpring::new(0, [0.0], w2, beta).unwrap()])
+                .unwrap()
+                .with_scratch::<6>();
+        sys.step(&mut I::default(), h).unwrap();
+        (sys.positions()[0][0], sys.velocities()[0][0])
+    };
+    let ((a, c), (b, d)) = (column(1.0, 0.0), column(0.0, 1.0));
+    [[a, b], [c, d]]
+}
+
+/// Every scheme's amplification matrix (what the advisor uses) is the step its kernel takes,
+/// on random modes (fixed seed).
+#[test]
+fn amplification_matrices_are_the_kernels_steps() {
+    fn check<I: Integrator<f64, 1> + Default>() {
+        let mut seed = 0x1234_5678_u64;
+        for _ in 0..200 {
+            let mut next = || {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                (seed >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let (h, w2, beta) = (next() * 0.5, next() * 40.0, next() * 4.0);
+            let want = step_matrix::<I>(h, w2, beta);
+            let got = I::amplification(h, w2, beta).unwrap();
+            for (g, w) in got.iter().flatten().zip(want.iter().flatten()) {
+                assert!((g - w).abs() < 1e-12 * (1.0 + w.abs()), "{}: {got:?} vs {want:?}", I::NAME);
+            }
+        }
+    }
+    check::<ForwardEuler>();
+    check::<SymplecticEuler>();
+    check::<VelocityVerlet>();
+    check::<Midpoint>();
+    check::<Heun>();
+    check::<Rk4>();
+}
+
+/// The exact limit of a scheme on one mode, independently of the advisor: for the Runge-Kutta
+/// schemes the largest `h` with `|R(h lambda)| <= 1` at both eigenvalues `lambda` of the mode
+/// (complex arithmetic on the stability polynomial); for symplectic Euler the Jury conditions
+/// on its characteristic polynomial, `h <= 2 / beta` and `h^2 w2 + 2 h beta <= 4`; for velocity
+/// Verlet the Jury conditions on its kernel's own step matrix. Bisection to 1e-12.
+fn exact_limit(name: &str, w2: f64, beta: f64) -> f64 {
+    let poly: &[f64] = match name {
+        "forward-euler" => &[1.0, 1.0],
+        "midpoint" | "heun" => &[1.0, 1.0, 0.5],
+        "rk4" => &[1.0, 1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0],
+        _ => &[],
+    };
+    let stable = |h: f64| -> bool {
+        if !poly.is_empty() {
+            // eigenvalues of [[0, 1], [-w2, -beta]]
+            let disc = beta * beta - 4.0 * w2;
+            let (re, im) = if disc >= 0.0 { (0.0, 0.0) } else { (-beta / 2.0, (-disc).sqrt() / 2.0) };
+            let lambdas: Vec<(f64, f64)> = if disc >= 0.0 {
+                vec![((-beta + disc.sqrt()) / 2.0, 0.0), ((-beta - disc.sqrt()) / 2.0, 0.0)]
+            } else {
+                vec![(re, im)]
+            };
+            lambdas.iter().all(|&(lr, li)| {
+                let (zr, zi) = (h * lr, h * li);
+                let (mut pr, mut pi, mut sr, mut si) = (1.0, 0.0, 0.0, 0.0);
+                for &c in poly {
+                    sr += c * pr;
+                    si += c * pi;
+                    (pr, pi) = (pr * zr - pi * zi, pr * zi + pi * zr);
+                }
+                (sr * sr + si * si).sqrt() <= 1.0 + 1e-12
+            })
+        } else {
+            let [[a, b], [c, d]] = if name == "symplectic-euler" {
+                [[1.0 - h * h * w2, h * (1.0 - h * beta)], [-h * w2, 1.0 - h * beta]]
+            } else {
+                step_matrix::<VelocityVerlet>(h, w2, beta)
+            };
+            let (tr, det) = (a + d, a * d - b * c);
+            (-1.0..=1.0 + 1e-12).contains(&det) && tr.abs() <= 1.0 + det + 1e-12
+        }
+    };
+    let (mut lo, mut hi) = (0.0, 1e-6);
+    while stable(hi) {
+        lo = hi;
+        hi *= 2.0;
+        if hi > 1e6 {
+            return f64::INFINITY;
+        }
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if stable(mid) { lo = mid } else { hi = mid }
+    }
+    lo
+}
+
+/// The advisor is exact (within 1 %, and never above) for every single damped mode, every
+/// explicit integrator: an anchor spring, drag alone (m = 1, c = 0.5: Forward Euler 2 m / c =
+/// 4, RK4 5.57), a spring with rest length and axial damping to a pinned particle (k = 1e4,
+/// b = 1, c = 50: Forward Euler (b + c) / k = 5.1e-3), in 1D; and in Q16.16 the advice as a
+/// time step of the scalar is the limit rounded down, not 0.
+#[test]
+fn single_damped_modes_are_exact() {
+    use fixed::types::I16F16;
+    use mote::{Drag, Scheme, Spring};
+    fn each<I: Integrator<f64, 1> + Integrator<I16F16, 1> + Scheme>() {
+        let drag = System::new([Particle::free([0.0], [1.0], 1.0).unwrap()], Drag::new(0.5).unwrap()).unwrap();
+        let anchor = oscillator(2.0, 50.0, 1.0);
+        let spring = Spring::new(0, 1, 1e4).unwrap().with_rest_length(1.0).unwrap().with_damping(1.0).unwrap();
+        let spring = spring.with_axial_damping(50.0).unwrap();
+        let particles = [Particle::free([1.2], [0.0], 1.0).unwrap(), Particle::pinned([0.0], [0.0]).unwrap()];
+        let axial = System::new(particles, [spring]).unwrap();
+        let cases = [
+            ("drag", drag.stable_dt::<I>().unwrap(), exact_limit(I::NAME, 0.0, 0.5)),
+            ("anchor", anchor.stable_dt::<I>().unwrap(), exact_limit(I::NAME, 25.0, 0.5)),
+            ("axial", axial.stable_dt::<I>().unwrap(), exact_limit(I::NAME, 1e4, 51.0)),
+        ];
+        for (case, advised, exact) in cases {
+            assert!(advised <= exact && advised >= 0.99 * exact, "{} {case}: advised {advised} exact {exact}", I::NAME);
+        }
+        if I::NAME == "forward-euler" {
+            assert!((cases[0].2 - 4.0).abs() < 1e-9 && (cases[2].2 - 5.1e-3).abs() < 1e-12, "{cases:?}");
+        }
+        if I::NAME == "rk4" {
+            assert!((cases[0].2 - 5.5705).abs() < 1e-3, "{cases:?}");
+        }
+        // the same drag system in Q16.16: the advice as a Q16.16 time step
+        let q = System::new(
+            [Particle::free([I16F16::ZERO], [I16F16::ONE], I16F16::ONE).unwrap()],
+            Drag::new(I16F16::from_num(0.5)).unwrap(),
+        )
+        .unwrap();
+        let limit = q.stable_dt::<I>().unwrap();
+        let dt = q.stable_dt_as_scalar::<I>().unwrap().unwrap();
+        assert!(
+            dt.to_num::<f64>() <= limit && dt.to_num::<f64>() > limit - 2.0 * f64::from(I16F16::DELTA),
+            "{dt} vs {limit}"
+        );
+    }
+    each::<ForwardEuler>();
+    each::<SymplecticEuler>();
+    each::<VelocityVerlet>();
+    each::<Midpoint>();
+    each::<Heun>();
+    each::<Rk4>();
+}
+
+/// A scalar time step is never rounded up, never zero when a positive value is stable, and
+/// absent without a limit.
+#[test]
+fn advice_as_a_scalar_rounds_down() {
+    use fixed::types::I16F16;
+    let stiff = System::new(
+        [Particle::free([I16F16::ONE], [I16F16::ZERO], I16F16::ONE).unwrap()],
+        [AnchorSpring::new(0, [I16F16::ZERO], I16F16::from_num(30000), I16F16::from_num(0.25)).unwrap()],
+    )
+    .unwrap();
+    let limit = stiff.stable_dt::<ForwardEuler>().unwrap(); // b / k = 8.3e-6, below one unit
+    assert!(limit < f64::from(I16F16::DELTA));
+    assert_eq!(stiff.stable_dt_as_scalar::<ForwardEuler>().unwrap(), None);
+    let fine = oscillator(1.0, 4.0, 0.4);
+    let (limit, dt) =
+        (fine.stable_dt::<ForwardEuler>().unwrap(), fine.stable_dt_as_scalar::<ForwardEuler>().unwrap().unwrap());
+    assert!(limit <= 0.1 && limit > 0.1 * (1.0 - 1e-8), "{limit}"); // b / k, less the stated margin
+    assert!(dt <= limit && dt > limit * (1.0 - 1e-15), "{dt}");
+    let big = System::new([Particle::free([0.0_f32], [1.0], 1.0).unwrap()], mote::Drag::new(1e-30).unwrap()).unwrap();
+    let (limit, dt) =
+        (big.stable_dt::<ForwardEuler>().unwrap(), big.stable_dt_as_scalar::<ForwardEuler>().unwrap().unwrap());
+    assert!(
+        (limit - 2e30).abs() < 1e22
+            && f64::from(dt) <= limit
+            && f64::from(dt) > limit * (1.0 - 2.0 * f64::from(f32::EPSILON))
+    );
+    assert_eq!(fine.stable_dt_as_scalar::<BackwardEuler<f64>>().unwrap(), None);
 }

@@ -421,7 +421,7 @@ use dispatch;
 /// As [`run`], and overflow while bounding (fixed point).
 pub fn advise(scenario: &Scenario) -> Result<Vec<(&'static str, f64)>, ScenarioError> {
     fn go<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Vec<(&'static str, f64)>, ScenarioError> {
-        let (mut sys, _) = build::<S, D>(scenario)?;
+        let (sys, _) = build::<S, D>(scenario)?;
         let b = sys.stability_bounds().map_err(|e| config("scenario", e.to_string()))?;
         Ok(vec![
             ("forward-euler", b.stable_dt::<ForwardEuler>()),

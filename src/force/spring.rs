@@ -258,9 +258,17 @@ impl<S: Scalar, const D: usize> Element<S, D> for Spring<S> {
     }
 
     fn damping_profile(&self) -> Option<DampingProfile> {
-        let profile = DampingProfile::element(self.stiffness.to_f64(), self.damping.to_f64());
-        // Axial damping adds up to c along the axis: counted as unpaired (conservative).
-        let axial = (self.axial_damping > S::ZERO).then(DampingProfile::unpaired);
-        DampingProfile::merge(profile, axial)
+        let (k, b, c) = (self.stiffness.to_f64(), self.damping.to_f64(), self.axial_damping.to_f64());
+        // Along the axis: stiffness k, damping b + c (the only direction in 1D).
+        let axial = DampingProfile::element(k, b + c);
+        if D == 1 {
+            return axial;
+        }
+        // Across it: damping b with stiffness k (no rest length), or with k (1 - L / l), which
+        // is anywhere in [0, k] (zero at l = L, clamped at zero when compressed): there b can
+        // come without stiffness.
+        let across = DampingProfile::element(k, b);
+        let unstiff = (self.rest_length > S::ZERO && b > 0.0).then(DampingProfile::unpaired);
+        DampingProfile::merge(axial, DampingProfile::merge(across, unstiff))
     }
 }

@@ -1,6 +1,6 @@
 //! Forward (explicit) Euler, the left-rectangle rule.
 
-use super::{Integrator, NextState, Workspace, buffers, evaluate, kick, kick_flagged, next_buffers};
+use super::{Integrator, NextState, Scheme, Workspace, buffers, evaluate, kick, kick_flagged, matrix_of, next_buffers};
 use crate::vector::{add_scaled, add_scaled_flagged, all_finite, finiteness_key, is_finite};
 use crate::{EulerStep, Force, Scalar, StepError};
 
@@ -34,8 +34,15 @@ use crate::{EulerStep, Force, Scalar, StepError};
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ForwardEuler;
 
-impl<S: Scalar, const D: usize> Integrator<S, D> for ForwardEuler {
+impl Scheme for ForwardEuler {
     const NAME: &'static str = "forward-euler";
+
+    fn amplification(h: f64, w2: f64, beta: f64) -> Option<[[f64; 2]; 2]> {
+        Some(matrix_of(|x, v| (x + h * v, v + h * (-w2 * x - beta * v))))
+    }
+}
+
+impl<S: Scalar, const D: usize> Integrator<S, D> for ForwardEuler {
     const SCRATCH: usize = 1;
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {

@@ -1,6 +1,6 @@
 //! An integrator wrapper that refuses time steps above a stability limit.
 
-use super::{Integrator, NextState, Workspace};
+use super::{Integrator, NextState, Scheme, Workspace};
 use crate::{Force, Scalar, StepError};
 
 /// Wraps an integrator and rejects any step with `dt > max_dt` with
@@ -35,10 +35,17 @@ impl<I, S> Guarded<I, S> {
     }
 }
 
-impl<S: Scalar, const D: usize, I: Integrator<S, D>> Integrator<S, D> for Guarded<I, S> {
+impl<I: Scheme, S> Scheme for Guarded<I, S> {
     const NAME: &'static str = I::NAME;
-    const SCRATCH: usize = I::SCRATCH;
     const UNCONDITIONALLY_STABLE: bool = I::UNCONDITIONALLY_STABLE;
+
+    fn amplification(h: f64, w2: f64, beta: f64) -> Option<[[f64; 2]; 2]> {
+        I::amplification(h, w2, beta)
+    }
+}
+
+impl<S: Scalar, const D: usize, I: Integrator<S, D>> Integrator<S, D> for Guarded<I, S> {
+    const SCRATCH: usize = I::SCRATCH;
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {
         if dt > self.max_dt {

@@ -1,6 +1,6 @@
 //! Heun's method, the explicit trapezoid rule.
 
-use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
+use super::{Integrator, Scheme, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
 use crate::vector::{add, scale};
 use crate::{Force, Scalar, StepError};
 
@@ -31,8 +31,19 @@ use crate::{Force, Scalar, StepError};
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Heun;
 
-impl<S: Scalar, const D: usize> Integrator<S, D> for Heun {
+impl Scheme for Heun {
     const NAME: &'static str = "heun";
+
+    fn amplification(h: f64, w2: f64, beta: f64) -> Option<[[f64; 2]; 2]> {
+        let a = |x: f64, v: f64| -w2 * x - beta * v;
+        Some(super::matrix_of(|x, v| {
+            let (xp, vp) = (x + h * v, v + h * a(x, v));
+            (x + 0.5 * h * (v + vp), v + 0.5 * h * (a(x, v) + a(xp, vp)))
+        }))
+    }
+}
+
+impl<S: Scalar, const D: usize> Integrator<S, D> for Heun {
     const SCRATCH: usize = 4;
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {

@@ -2,7 +2,7 @@
 //! method with a matrix-free conjugate-gradient linear solve (Baraff and Witkin, "Large steps in
 //! cloth simulation", SIGGRAPH 1998).
 
-use super::{Integrator, Workspace, axpy, buffers, commit, halve, overflow};
+use super::{Integrator, Scheme, Workspace, axpy, buffers, commit, halve, overflow};
 use crate::vector::{add_scaled, dot, scale, sub};
 use crate::{Force, Scalar, State, StepError};
 
@@ -544,10 +544,13 @@ impl<S: Scalar> BackwardEuler<S> {
     }
 }
 
-impl<S: Scalar, const D: usize> Integrator<S, D> for BackwardEuler<S> {
+impl<S> Scheme for BackwardEuler<S> {
     const NAME: &'static str = "backward-euler";
-    const SCRATCH: usize = 6;
     const UNCONDITIONALLY_STABLE: bool = true;
+}
+
+impl<S: Scalar, const D: usize> Integrator<S, D> for BackwardEuler<S> {
+    const SCRATCH: usize = 6;
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {
         let Workspace { position, velocity, mass, inv_mass, scratch } = ws;
@@ -616,10 +619,13 @@ impl<S: Scalar> ImplicitMidpoint<S> {
     }
 }
 
-impl<S: Scalar, const D: usize> Integrator<S, D> for ImplicitMidpoint<S> {
+impl<S> Scheme for ImplicitMidpoint<S> {
     const NAME: &'static str = "implicit-midpoint";
-    const SCRATCH: usize = 6;
     const UNCONDITIONALLY_STABLE: bool = true;
+}
+
+impl<S: Scalar, const D: usize> Integrator<S, D> for ImplicitMidpoint<S> {
+    const SCRATCH: usize = 6;
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {
         let Workspace { position, velocity, mass, inv_mass, scratch } = ws;

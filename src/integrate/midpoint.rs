@@ -1,6 +1,6 @@
 //! The explicit midpoint rule (RK2).
 
-use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, kick, overflow};
+use super::{Integrator, Scheme, Workspace, axpy, buffers, commit, evaluate, halve, kick, overflow};
 use crate::{Force, Scalar, StepError};
 
 /// Explicit midpoint (second-order Runge-Kutta): a half Euler step to the midpoint, then the
@@ -31,8 +31,19 @@ use crate::{Force, Scalar, StepError};
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Midpoint;
 
-impl<S: Scalar, const D: usize> Integrator<S, D> for Midpoint {
+impl Scheme for Midpoint {
     const NAME: &'static str = "midpoint";
+
+    fn amplification(h: f64, w2: f64, beta: f64) -> Option<[[f64; 2]; 2]> {
+        let a = |x: f64, v: f64| -w2 * x - beta * v;
+        Some(super::matrix_of(|x, v| {
+            let (xm, vm) = (x + 0.5 * h * v, v + 0.5 * h * a(x, v));
+            (x + h * vm, v + h * a(xm, vm))
+        }))
+    }
+}
+
+impl<S: Scalar, const D: usize> Integrator<S, D> for Midpoint {
     const SCRATCH: usize = 3;
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {

@@ -95,6 +95,44 @@ pub struct NextState<'a, S, const D: usize> {
     pub scratch: &'a mut [[S; D]],
 }
 
+/// What a time-stepping scheme is, whatever scalar and dimension it runs in: its name, and how
+/// one step amplifies a damped oscillator (for the stability advisor). Every [`Integrator`]
+/// is a `Scheme`, so that generic code names `I::NAME` and asks `stable_dt::<I>()` with an
+/// `I: Integrator<S, D>` bound alone.
+///
+/// # Examples
+///
+/// ```
+/// use mote::{ForwardEuler, Scheme};
+/// assert_eq!(ForwardEuler::NAME, "forward-euler");
+/// // x' = x + h v, v' = v + h (-w2 x - beta v)
+/// assert_eq!(ForwardEuler::amplification(0.5, 4.0, 1.0), Some([[1.0, 0.5], [-2.0, 0.5]]));
+/// ```
+pub trait Scheme {
+    /// The scheme's name as used in docs and in the host tool, e.g. `"forward-euler"`.
+    const NAME: &'static str;
+    /// `true` for A-stable implicit schemes, stable for every `dt` on damped linear systems;
+    /// the stability advisor reports no limit for them.
+    const UNCONDITIONALLY_STABLE: bool = false;
+
+    /// The matrix `G` of one step `h` on the oscillator `x'' = -w2 x - beta x'`, in `f64`:
+    /// `(x', v') = G (x, v)`, rows `[x', v']`. The stability advisor finds where its spectral
+    /// radius first exceeds 1. `None`, the default, when the scheme does not describe it: the
+    /// advisor then reports 0 (no `dt` known to be stable) unless it is
+    /// [`UNCONDITIONALLY_STABLE`](Self::UNCONDITIONALLY_STABLE).
+    #[must_use]
+    fn amplification(h: f64, w2: f64, beta: f64) -> Option<[[f64; 2]; 2]> {
+        let _ = (h, w2, beta);
+        None
+    }
+}
+
+/// The matrix of a linear step `(x, v) -> step(x, v)` on the oscillator, from its columns.
+pub(crate) fn matrix_of(step: impl Fn(f64, f64) -> (f64, f64)) -> [[f64; 2]; 2] {
+    let ((a, c), (b, d)) = (step(1.0, 0.0), step(0.0, 1.0));
+    [[a, b], [c, d]]
+}
+
 /// A time-stepping scheme.
 ///
 /// # Examples
@@ -112,14 +150,9 @@ pub struct NextState<'a, S, const D: usize> {
 /// assert!((run(ForwardEuler)? - 1.0_f64.cos()).abs() < 0.05);
 /// # Ok::<(), mote::StepError>(())
 /// ```
-pub trait Integrator<S: Scalar, const D: usize> {
-    /// The scheme's name as used in docs and in the host tool, e.g. `"forward-euler"`.
-    const NAME: &'static str;
+pub trait Integrator<S: Scalar, const D: usize>: Scheme {
     /// Scratch buffers (each one vector per particle) that a step needs.
     const SCRATCH: usize;
-    /// `true` for A-stable implicit schemes, stable for every `dt` on damped linear systems;
-    /// the stability advisor reports no limit for them.
-    const UNCONDITIONALLY_STABLE: bool = false;
 
     /// Advances the workspace's state by `dt` under `forces`. The caller (the system) has
     /// checked that `dt` is finite and positive.

@@ -1,6 +1,6 @@
 //! The classic fourth-order Runge-Kutta method.
 
-use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
+use super::{Integrator, Scheme, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
 use crate::vector::{add, scale};
 use crate::{Force, Scalar, StepError};
 
@@ -32,8 +32,22 @@ use crate::{Force, Scalar, StepError};
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Rk4;
 
-impl<S: Scalar, const D: usize> Integrator<S, D> for Rk4 {
+impl Scheme for Rk4 {
     const NAME: &'static str = "rk4";
+
+    fn amplification(h: f64, w2: f64, beta: f64) -> Option<[[f64; 2]; 2]> {
+        let a = |x: f64, v: f64| -w2 * x - beta * v;
+        Some(super::matrix_of(|x, v| {
+            let (k1x, k1v) = (v, a(x, v));
+            let (k2x, k2v) = (v + 0.5 * h * k1v, a(x + 0.5 * h * k1x, v + 0.5 * h * k1v));
+            let (k3x, k3v) = (v + 0.5 * h * k2v, a(x + 0.5 * h * k2x, v + 0.5 * h * k2v));
+            let (k4x, k4v) = (v + h * k3v, a(x + h * k3x, v + h * k3v));
+            (x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x), v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v))
+        }))
+    }
+}
+
+impl<S: Scalar, const D: usize> Integrator<S, D> for Rk4 {
     const SCRATCH: usize = 5;
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {

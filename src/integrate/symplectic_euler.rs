@@ -1,7 +1,7 @@
 //! Symplectic (semi-implicit) Euler.
 
 use super::forward_euler::{euler, euler_into};
-use super::{Integrator, NextState, Workspace};
+use super::{Integrator, NextState, Scheme, Workspace};
 use crate::{Force, Scalar, StepError};
 
 /// Symplectic Euler: the velocity first, then the position with the new velocity.
@@ -32,8 +32,18 @@ use crate::{Force, Scalar, StepError};
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct SymplecticEuler;
 
-impl<S: Scalar, const D: usize> Integrator<S, D> for SymplecticEuler {
+impl Scheme for SymplecticEuler {
     const NAME: &'static str = "symplectic-euler";
+
+    fn amplification(h: f64, w2: f64, beta: f64) -> Option<[[f64; 2]; 2]> {
+        Some(super::matrix_of(|x, v| {
+            let nv = v + h * (-w2 * x - beta * v);
+            (x + h * nv, nv)
+        }))
+    }
+}
+
+impl<S: Scalar, const D: usize> Integrator<S, D> for SymplecticEuler {
     const SCRATCH: usize = 1;
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {

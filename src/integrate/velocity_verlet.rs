@@ -1,6 +1,6 @@
 //! Velocity Verlet.
 
-use super::{Integrator, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
+use super::{Integrator, Scheme, Workspace, axpy, buffers, commit, evaluate, halve, overflow};
 use crate::vector::{add, scale};
 use crate::{Force, Scalar, StepError};
 
@@ -38,8 +38,20 @@ use crate::{Force, Scalar, StepError};
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct VelocityVerlet;
 
-impl<S: Scalar, const D: usize> Integrator<S, D> for VelocityVerlet {
+impl Scheme for VelocityVerlet {
     const NAME: &'static str = "velocity-verlet";
+
+    fn amplification(h: f64, w2: f64, beta: f64) -> Option<[[f64; 2]; 2]> {
+        let a = |x: f64, v: f64| -w2 * x - beta * v;
+        Some(super::matrix_of(|x, v| {
+            let a0 = a(x, v);
+            let nx = x + h * v + 0.5 * h * h * a0;
+            (nx, v + 0.5 * h * (a0 + a(nx, v + h * a0)))
+        }))
+    }
+}
+
+impl<S: Scalar, const D: usize> Integrator<S, D> for VelocityVerlet {
     const SCRATCH: usize = 4;
 
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {
