@@ -179,8 +179,30 @@ fn check_advise_compare() {
         .success()
         .stdout(predicate::str::is_match(r"forward-euler +1\.000000e-1  dt inside").unwrap())
         .stdout(predicate::str::contains("rk4"));
+    // drag (0.01 on 0.1 kg masses) no longer makes the advice collapse: the chain's own dt is
+    // inside for its integrator
+    mote()
+        .arg("advise")
+        .arg(scenario("hanging-chain"))
+        .assert()
+        .success()
+        .stdout(predicate::str::is_match(r"symplectic-euler +2\.2[0-9]+e-2  dt inside").unwrap());
     let dir = tempfile::tempdir().unwrap();
     let path = write(dir.path(), "osc.toml", OSC);
+    // drag alone, m = 1, c = 0.5: Forward Euler's limit is 2 m / c = 4, RK4's 2.785 m / c
+    let drag = write(
+        dir.path(),
+        "drag.toml",
+        "[simulation]\nscalar = \"q16.16\"\ndimensions = 1\nintegrator = \"rk4\"\ndt = 0.5\nsteps = 10\n\n\
+         [[particle]]\nposition = [0.0]\nvelocity = [1.0]\nmass = 1.0\n\n[drag]\ncoefficient = 0.5\n",
+    );
+    mote()
+        .arg("advise")
+        .arg(&drag)
+        .assert()
+        .success()
+        .stdout(predicate::str::is_match(r"forward-euler +4\.000000e0  dt inside").unwrap())
+        .stdout(predicate::str::is_match(r"rk4 +5\.570[0-9]+e0  dt inside").unwrap());
     mote()
         .arg("advise")
         .arg(&path)

@@ -1,5 +1,6 @@
 #![no_main]
-//! Well-conditioned systems agree in f32, Q16.16 and f64 within tolerances scaled by steps.
+//! Well-conditioned systems agree in f32, Q16.16 and f64 within tolerances scaled by steps,
+//! with every integrator; a Q16.16 overflow while f64 stays far inside the range fails.
 use libfuzzer_sys::fuzz_target;
 use mote_fuzz::step::{differential, run};
 

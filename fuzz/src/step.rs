@@ -320,7 +320,7 @@ pub fn differential<const D: usize>(u: &mut Unstructured<'_>) -> Result<()> {
             springs.push((a, b, k, c, rest));
         }
     }
-    let which: u8 = u.int_in_range(0..=5)?;
+    let which: u8 = u.int_in_range(0..=7)?;
     let steps = u.int_in_range(1..=200usize)?;
     fn build<S: Scalar, const D: usize>(
         specs: &[(Vec<f64>, Vec<f64>, Option<f64>)],
@@ -356,7 +356,9 @@ pub fn differential<const D: usize>(u: &mut Unstructured<'_>) -> Result<()> {
         2 => wide.stable_dt::<VelocityVerlet>(),
         3 => wide.stable_dt::<Midpoint>(),
         4 => wide.stable_dt::<Heun>(),
-        _ => wide.stable_dt::<Rk4>(),
+        5 => wide.stable_dt::<Rk4>(),
+        // implicit schemes: any dt is stable; the one Forward Euler would need, or 0.05
+        _ => Ok(wide.stable_dt::<ForwardEuler>().expect("f64").clamp(0.01, 0.05) * 4.0),
     }
     .expect("f64");
     if !(limit.is_finite() && limit > 1e-3) {
@@ -374,7 +376,14 @@ pub fn differential<const D: usize>(u: &mut Unstructured<'_>) -> Result<()> {
         step_with(&mut wide, which, dt, SolverSettings::default()).expect("stable f64 step");
         #[allow(clippy::cast_possible_truncation)]
         step_with(&mut single, which, dt as f32, SolverSettings::default()).expect("stable f32 step");
-        let q_ok = step_with(&mut q, which, qdt, settings).is_ok();
+        let q_result = step_with(&mut q, which, qdt, settings);
+        let q_ok = q_result.is_ok();
+        // A fixed-point overflow while the f64 run stays a hundredth of the range inside is
+        // spurious: a failure (the f64 state after the step, which Q16.16 failed to reach).
+        let largest = wide.positions().iter().chain(wide.velocities()).flatten().fold(0.0_f64, |m, c| m.max(c.abs()));
+        if let Err(StepError::Overflow { .. }) = q_result {
+            assert!(largest > 327.0, "spurious q16.16 overflow at step {step} (f64 reaches {largest})");
+        }
         let tol32 = 1e-5 * scale * (1 + step) as f64;
         let tolq = 2e-3 * scale * (1 + step) as f64;
         for ((a, b), c) in wide.positions().iter().zip(single.positions()).zip(q.positions()) {
