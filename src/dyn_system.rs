@@ -105,12 +105,12 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
         Ok(())
     }
 
-    /// The state and at least `buffers` scratch buffers (grown here when short), and the forces.
     /// One scalar per particle for [`stability_bounds`](Self::stability_bounds).
     fn row_buffer(&self) -> Vec<S> {
         alloc::vec![S::ZERO; self.position.len()]
     }
 
+    /// The state and at least `buffers` scratch buffers (grown here when short), and the forces.
     fn workspace(&mut self, buffers: usize) -> (Workspace<'_, S, D>, &F) {
         self.grow_scratch(buffers);
         let ws = Workspace {
@@ -155,4 +155,101 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
     }
 
     system_api!();
+}
+
+impl<F: Force<f64, D>, const D: usize> DynSystem<f64, F, D> {
+    /// The largest stable `dt` of integrator `I` for the system linearised at its current state,
+    /// computed from the integrator's own step rather than bounded: the host-side, tight
+    /// counterpart of [`stable_dt`](Self::stable_dt) (which is cheap, allocation-free and
+    /// conservative). The step matrix `G(h)` of the linearised system (forces replaced by
+    /// their Jacobian products, [`Force::jacobian_product`]; pinned particles are not degrees
+    /// of freedom) is built column by column by stepping `I` itself, its spectral radius is
+    /// found by repeated squaring (`||G^(2^48)||^(2^-48)`, which also handles complex and
+    /// repeated eigenvalues), and `h` is bracketed upwards from the cheap bound by factors of
+    /// 1.25 and bisected to where the radius first exceeds `1 + 1e-12`, then moved back to
+    /// where it is 1 (by the radius's slope) and one part in 1e9 further. `f64::INFINITY` for unconditionally stable schemes and when
+    /// no limit is found below `1e6` times the cheap bound.
+    ///
+    /// Exact for linear forces (zero-rest-length springs, anchors, drag, gravity); for springs
+    /// with rest length it is the limit of the Jacobian the implicit solvers use (a compressed
+    /// spring's transverse stiffness clamped at zero, axial damping's position derivative
+    /// left out), at the current state. It assumes, as for the classic schemes, that the
+    /// stable `dt` form one interval from 0. Cost: `2 n D` steps and about 48 products of
+    /// dense `2 n D` square matrices per bisection point, with `n` the free particles; memory
+    /// two such matrices (`2 (2 n D)^2` doubles): for small and medium systems on a host.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use mote::{AnchorSpring, DynSystem, ForwardEuler, Particle, Spring};
+    /// // two masses, one anchored, damping only on the anchor: not proportional
+    /// let particles = [Particle::free([0.0], [0.0], 1.0)?, Particle::free([1.0], [0.0], 2.0)?];
+    /// let forces = ([AnchorSpring::new(0, [0.0], 10.0, 1.0)?], [Spring::new(0, 1, 5.0)?]);
+    /// let sys = DynSystem::new(&particles, forces)?;
+    /// let (cheap, exact) = (sys.stable_dt::<ForwardEuler>()?, sys.stable_dt_exact::<ForwardEuler>()?);
+    /// assert!(cheap <= exact);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// As [`stability_bounds`](Self::stability_bounds), and any error of a step of the
+    /// linearised system (a force without the particle it refers to).
+    pub fn stable_dt_exact<I: Integrator<f64, D> + Default>(&self) -> Result<f64, StepError> {
+        if I::UNCONDITIONALLY_STABLE {
+            return Ok(f64::INFINITY);
+        }
+        let cheap = self.stable_dt::<I>()?;
+        let linear = crate::exact::Linearised {
+            forces: &self.forces,
+            position: &self.position,
+            velocity: &self.velocity,
+            mass: &self.mass,
+        };
+        let free: Vec<usize> = (0..self.len()).filter(|&i| !self.is_pinned(i)).collect();
+        let particles: Vec<Particle<f64, D>> = (0..self.len())
+            .map(|i| match self.mass(i) {
+                Some(m) => Particle::free([0.0; D], [0.0; D], m),
+                None => Particle::pinned([0.0; D], [0.0; D]),
+            })
+            .collect::<Result<_, _>>()
+            .map_err(|_| StepError::ParticleOutOfRange { particle: 0 })?;
+        let mut probe =
+            DynSystem::new(&particles, linear).map_err(|_| StepError::ParticleOutOfRange { particle: 0 })?;
+        let n = 2 * D * free.len();
+        let mut g = alloc::vec![0.0; n * n];
+        let mut scratch = alloc::vec![0.0; n * n];
+        let mut integrator = I::default();
+        let mut radius = |h: f64| -> Result<f64, StepError> {
+            for column in 0..n {
+                // unknowns: positions of the free particles, then their velocities
+                let (dof, velocity) = (column % (n / 2), column >= n / 2);
+                let unit_particle = free.get(dof / D).copied();
+                for (i, (x, v)) in probe.position.iter_mut().zip(probe.velocity.iter_mut()).enumerate() {
+                    let mut unit = [0.0; D];
+                    if unit_particle == Some(i)
+                        && let Some(c) = unit.get_mut(dof % D)
+                    {
+                        *c = 1.0;
+                    }
+                    (*x, *v) = if velocity { ([0.0; D], unit) } else { (unit, [0.0; D]) };
+                }
+                probe.step(&mut integrator, h)?;
+                for (k, &i) in free.iter().enumerate() {
+                    let (Some(x), Some(v)) = (probe.position.get(i), probe.velocity.get(i)) else { continue };
+                    for (c, (xc, vc)) in x.iter().zip(v).enumerate() {
+                        let row = k * D + c;
+                        if let Some(e) = g.get_mut(row * n + column) {
+                            *e = *xc;
+                        }
+                        if let Some(e) = g.get_mut((n / 2 + row) * n + column) {
+                            *e = *vc;
+                        }
+                    }
+                }
+            }
+            Ok(crate::exact::spectral_radius(&mut g, &mut scratch, n))
+        };
+        crate::exact::limit(cheap, &mut radius)
+    }
 }

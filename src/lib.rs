@@ -51,6 +51,8 @@ mod diagnostics;
 #[cfg(feature = "alloc")]
 mod dyn_system;
 mod error;
+#[cfg(feature = "alloc")]
+mod exact;
 mod force;
 mod integrate;
 mod particle;

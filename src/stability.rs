@@ -51,7 +51,7 @@ impl StabilityBounds {
     /// ```
     /// use mote::{ForwardEuler, StabilityBounds};
     /// let b = StabilityBounds::oscillator(1.0, 4.0, 0.4);
-    /// assert!((b.stable_dt::<ForwardEuler>() - 0.1).abs() < 1e-9); // b / k
+    /// assert!((b.stable_dt::<ForwardEuler>() - 0.1).abs() < 1e-8); // b / k, less a stated margin
     /// ```
     #[must_use]
     pub fn oscillator(m: f64, k: f64, b: f64) -> Self {
@@ -163,10 +163,21 @@ fn mode_limit<I: Scheme>(w2: f64, beta: f64) -> f64 {
             hi = mid;
         }
     }
-    // The test above allows the radius 1 + 1e-12 (so that a symplectic scheme's exact 1 passes
-    // rounding), which can put `lo` a part in 1e12 above the exact limit: one part in 1e9 less
-    // is never above it.
-    lo * (1.0 - 1e-9)
+    let below = spectral_radius::<I>(w2, beta, lo * (1.0 - 1e-8));
+    to_radius_one(lo, spectral_radius::<I>(w2, beta, lo), below)
+}
+
+/// The limit `h` found where the spectral radius first exceeds `1 + 1e-12` (the slack lets a
+/// symplectic scheme's exact 1 pass rounding), moved to where the radius is 1: that slack puts
+/// `h` above the true limit by `1e-12 / (dr/dh)`, a part in `1e-12 / (2 zeta^2)` for a mode of
+/// damping ratio `zeta` (5e-10 at `zeta = 0.03`). The slope comes from the radius `below` at
+/// `h (1 - 1e-8)`; the correction is doubled, at most `1e-7` of `h`, and one part in 1e9 more
+/// is taken off, so that the result is never above the limit.
+pub(crate) fn to_radius_one(h: f64, at: f64, below: f64) -> f64 {
+    let excess = at - 1.0;
+    let slope = (at - below) / 1e-8; // d radius / d(ln h)
+    let correction = if excess > 0.0 && slope > 0.0 { (2.0 * excess / slope).min(1e-7) } else { 0.0 };
+    h * (1.0 - correction) * (1.0 - 1e-9)
 }
 
 /// The largest value of `S` at most `limit` seconds (see `stable_dt_as_scalar`).

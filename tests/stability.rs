@@ -47,7 +47,8 @@ fn single_oscillator_bound_is_exact<I: Integrator<f64, 1> + Default>(expected: O
             continue;
         }
         if let (Some(bk), (1.0, 4.0, 0.4)) = (expected, (m, k, b)) {
-            assert!((limit - bk).abs() < 1e-9 * bk, "{}: {limit} vs closed form {bk}", I::NAME);
+            // never above, and below by the advisor's stated margin only (at most 1.01e-7)
+            assert!(limit <= bk && limit > bk * (1.0 - 1.1e-7), "{}: {limit} vs closed form {bk}", I::NAME);
         }
         let steps = (2000.0 / (limit * (k / m).sqrt())) as usize;
         let stable = energy_ratio(&mut oscillator(m, k, b), &mut I::default(), 0.9 * limit, steps);
@@ -141,7 +142,8 @@ fn stiff_lattice_backward_euler_stable_forward_euler_diverges() {
     let mut be_sys = DynSystem::new(&particles, springs).unwrap();
     let mut fe_sys = be_sys.clone();
     let fe_limit = be_sys.stable_dt::<ForwardEuler>().unwrap();
-    assert!((fe_limit - 2.0 / 1e4).abs() < 1e-9 * fe_limit, "{fe_limit}"); // b / k for the relative damping
+    let bk = 2.0 / 1e4; // b / k for the relative damping, less the advisor's margin
+    assert!(fe_limit <= bk && fe_limit > bk * (1.0 - 1.1e-7), "{fe_limit}");
     let dt = 100.0 * fe_limit;
     let mut be = BackwardEuler::default();
     let mut e = be_sys.diagnostics().unwrap().total;
@@ -360,9 +362,96 @@ fn advice_as_a_scalar_rounds_down() {
     let (limit, dt) =
         (big.stable_dt::<ForwardEuler>().unwrap(), big.stable_dt_as_scalar::<ForwardEuler>().unwrap().unwrap());
     assert!(
-        (limit - 2e30).abs() < 1e22
+        (limit - 2e30).abs() < 1e24
             && f64::from(dt) <= limit
             && f64::from(dt) > limit * (1.0 - 2.0 * f64::from(f32::EPSILON))
     );
     assert_eq!(fine.stable_dt_as_scalar::<BackwardEuler<f64>>().unwrap(), None);
+}
+
+/// The forces of a linear network.
+type LinearForces = (Vec<mote::Spring<f64>>, Vec<AnchorSpring<f64, 1>>, mote::Drag<f64>);
+
+/// One network of `tests/data/stability_limits.txt` and its true limits by scheme.
+struct LinearNetwork {
+    limits: Vec<(String, f64)>,
+    system: DynSystem<f64, LinearForces, 1>,
+}
+
+fn linear_networks() -> Vec<LinearNetwork> {
+    let text = include_str!("data/stability_limits.txt");
+    let mut out = Vec::new();
+    let (mut limits, mut particles, mut springs, mut anchors) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let mut words = line.split_whitespace();
+        let kind = words.next().unwrap();
+        let nums: Vec<&str> = words.collect();
+        let f = |i: usize| nums[i].parse::<f64>().unwrap();
+        match kind {
+            "network" => {
+                limits = nums
+                    .iter()
+                    .map(|kv| {
+                        let (k, v) = kv.split_once('=').unwrap();
+                        (k.to_owned(), v.parse().unwrap())
+                    })
+                    .collect();
+            }
+            "particle" => particles.push(if f(2) == 0.0 {
+                Particle::pinned([f(0)], [f(1)]).unwrap()
+            } else {
+                Particle::free([f(0)], [f(1)], f(2)).unwrap()
+            }),
+            "spring" => springs.push(
+                mote::Spring::new(nums[0].parse().unwrap(), nums[1].parse().unwrap(), f(2))
+                    .unwrap()
+                    .with_damping(f(3))
+                    .unwrap(),
+            ),
+            "anchor" => anchors.push(AnchorSpring::new(nums[0].parse().unwrap(), [f(1)], f(2), f(3)).unwrap()),
+            "drag" => {
+                let forces =
+                    (std::mem::take(&mut springs), std::mem::take(&mut anchors), mote::Drag::new(f(0)).unwrap());
+                let system = DynSystem::new(&std::mem::take(&mut particles), forces).unwrap();
+                out.push(LinearNetwork { limits: std::mem::take(&mut limits), system });
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// On linear networks with non-proportional damping (random stiffness, spring, anchor and drag
+/// damping, pinned particles, masses 0.5-3; true limits from eigenvalues by
+/// `tests/data/gen_stability_limits.py`, committed): the exact host-side limit
+/// (`stable_dt_exact`) is within 1e-6 of the true one and never above it (beyond the 1e-10
+/// the reference's own bisection resolves), for every explicit scheme; the cheap bound
+/// (`stable_dt`) is never above it either (its ratio to the truth is printed).
+#[test]
+fn limits_on_linear_networks() {
+    fn each<I: Integrator<f64, 1> + Default>(networks: &[LinearNetwork]) {
+        let (mut lowest, mut highest) = (f64::INFINITY, 0.0_f64);
+        for (n, net) in networks.iter().enumerate() {
+            let truth = net.limits.iter().find(|(k, _)| k == I::NAME).unwrap().1;
+            let exact = net.system.stable_dt_exact::<I>().unwrap();
+            assert!(
+                exact <= truth * (1.0 + 1e-10) && exact >= truth * (1.0 - 1e-6),
+                "{} network {n}: {exact} vs {truth}",
+                I::NAME
+            );
+            let cheap = net.system.stable_dt::<I>().unwrap();
+            assert!(cheap <= truth * (1.0 + 1e-10), "{} network {n}: cheap bound {cheap} above {truth}", I::NAME);
+            lowest = lowest.min(cheap / truth);
+            highest = highest.max(cheap / truth);
+        }
+        println!("{}: cheap bound {lowest:.3}x to {highest:.3}x of the true limit", I::NAME);
+    }
+    let networks = linear_networks();
+    assert_eq!(networks.len(), 12);
+    each::<ForwardEuler>(&networks);
+    each::<SymplecticEuler>(&networks);
+    each::<VelocityVerlet>(&networks);
+    each::<Midpoint>(&networks);
+    each::<Heun>(&networks);
+    each::<Rk4>(&networks);
 }

@@ -133,8 +133,18 @@ fn dispatch(command: Command) -> Result<(), Failure> {
         }
         Command::Advise { scenario, set } => {
             let s = load(&scenario, &set)?;
-            let limits = run::advise(&s).map_err(|e| Failure::usage(&scenario, &e))?;
-            println!("largest stable dt (stability advisor; scenario dt = {}):", s.dt);
+            let (limits, how) = run::advise(&s).map_err(|e| Failure::usage(&scenario, &e))?;
+            match how {
+                run::Advice::Exact => println!(
+                    "largest stable dt (exact, from the step matrix of the system linearised at its start; scenario dt = {}):",
+                    s.dt
+                ),
+                run::Advice::Bound { unknowns } => println!(
+                    "largest stable dt (conservative bound from the forces: {unknowns} unknowns, above {} for the exact limit; scenario dt = {}):",
+                    run::EXACT_UNKNOWNS,
+                    s.dt
+                ),
+            }
             for (name, limit) in limits {
                 let verdict = if s.dt < limit { "inside" } else { "OUTSIDE" };
                 let marker = if name == s.integrator { "  <- scenario's integrator" } else { "" };

@@ -413,24 +413,60 @@ macro_rules! dispatch {
 }
 use dispatch;
 
-/// The stability advisor's limits for the scenario (in its own scalar and dimension), one per
-/// explicit integrator.
+/// Systems with at most this many unknowns (position and velocity components of the free
+/// particles) get the exact limit ([`mote::DynSystem::stable_dt_exact`]: dense matrices of this
+/// side, 48 products each per bisection point); larger ones the advisor's conservative bound.
+pub const EXACT_UNKNOWNS: usize = 600;
+
+/// How [`advise`] computed its limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Advice {
+    /// The exact limit of the linearised system (its f64 build), from the step matrix.
+    Exact,
+    /// The bound from the forces (conservative), in the scenario's own scalar: the system has
+    /// more than [`EXACT_UNKNOWNS`] unknowns.
+    Bound {
+        /// The system's unknowns.
+        unknowns: usize,
+    },
+}
+
+/// The advised limits, `(integrator name, largest stable dt)`, and how they were computed.
+pub type Limits = (Vec<(&'static str, f64)>, Advice);
+
+/// The largest stable dt for the scenario, one per explicit integrator: exact for systems of at
+/// most [`EXACT_UNKNOWNS`] unknowns, otherwise the advisor's bound.
 ///
 /// # Errors
 ///
 /// As [`run`], and overflow while bounding (fixed point).
-pub fn advise(scenario: &Scenario) -> Result<Vec<(&'static str, f64)>, ScenarioError> {
-    fn go<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Vec<(&'static str, f64)>, ScenarioError> {
+pub fn advise(scenario: &Scenario) -> Result<Limits, ScenarioError> {
+    fn go<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Limits, ScenarioError> {
         let (sys, _) = build::<S, D>(scenario)?;
-        let b = sys.stability_bounds().map_err(|e| config("scenario", e.to_string()))?;
-        Ok(vec![
+        let unknowns = 2 * D * (0..sys.len()).filter(|&i| !sys.is_pinned(i)).count();
+        let failed = |e: mote::StepError| config("scenario", e.to_string());
+        if unknowns <= EXACT_UNKNOWNS {
+            let (wide, _) = build::<f64, D>(scenario)?;
+            let limits = vec![
+                ("forward-euler", wide.stable_dt_exact::<ForwardEuler>().map_err(failed)?),
+                ("symplectic-euler", wide.stable_dt_exact::<SymplecticEuler>().map_err(failed)?),
+                ("velocity-verlet", wide.stable_dt_exact::<VelocityVerlet>().map_err(failed)?),
+                ("midpoint", wide.stable_dt_exact::<Midpoint>().map_err(failed)?),
+                ("heun", wide.stable_dt_exact::<Heun>().map_err(failed)?),
+                ("rk4", wide.stable_dt_exact::<Rk4>().map_err(failed)?),
+            ];
+            return Ok((limits, Advice::Exact));
+        }
+        let b = sys.stability_bounds().map_err(failed)?;
+        let limits = vec![
             ("forward-euler", b.stable_dt::<ForwardEuler>()),
             ("symplectic-euler", b.stable_dt::<SymplecticEuler>()),
             ("velocity-verlet", b.stable_dt::<VelocityVerlet>()),
             ("midpoint", b.stable_dt::<Midpoint>()),
             ("heun", b.stable_dt::<Heun>()),
             ("rk4", b.stable_dt::<Rk4>()),
-        ])
+        ];
+        Ok((limits, Advice::Bound { unknowns }))
     }
     dispatch!(scenario, go)
 }
