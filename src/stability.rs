@@ -21,7 +21,7 @@
 
 use crate::{DampingProfile, Scheme};
 
-/// Bounds on the modes of a configured system, from [`System::stability_bounds`].
+/// Bounds on the modes of a configured system, from [`System::stability_bounds`](crate::System::stability_bounds).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct StabilityBounds {

@@ -176,7 +176,7 @@ macro_rules! system_api {
 
         /// Bounds on the system's modes for the stability advisor, at the current state (springs
         /// with rest length depend on it). Needs one scalar per particle of working memory: on
-        /// the stack for [`System`] (`N * size_of::<S>()` bytes), on the heap for `DynSystem`.
+        /// the stack for [`System`](crate::System) (`N * size_of::<S>()` bytes), on the heap for `DynSystem`.
         ///
         /// # Errors
         ///

@@ -560,9 +560,13 @@ fn fused_euler_is_the_step<S: Scalar>((): ()) {
                 let (mut want_x, mut want_v) = (x.clone(), v.clone());
                 for i in 0..x.len() {
                     for d in 0..3 {
-                        // v + dt (w f): the acceleration first
-                        let a = w[i][d].checked_mul(f[i][d]).unwrap();
-                        want_v[i][d] = v[i][d].checked_add(dt.checked_mul(a).unwrap()).unwrap();
+                        // v + dt (w f): the acceleration first in fixed point, (dt w) f in floats
+                        let p = if S::IS_FIXED {
+                            dt.checked_mul(w[i][d].checked_mul(f[i][d]).unwrap()).unwrap()
+                        } else {
+                            dt.checked_mul(w[i][d]).unwrap().checked_mul(f[i][d]).unwrap()
+                        };
+                        want_v[i][d] = v[i][d].checked_add(p).unwrap();
                         let s = if symplectic { want_v[i][d] } else { v[i][d] };
                         want_x[i][d] = x[i][d].checked_add(dt.checked_mul(s).unwrap()).unwrap();
                     }

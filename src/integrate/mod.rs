@@ -271,14 +271,20 @@ pub(crate) fn commit<S: Scalar, const D: usize>(
     Ok(())
 }
 
-/// `v + dt (w f)`, the velocity update of every explicit scheme: the acceleration `w f`
-/// first, then its increment over `dt`. Each product rounds once at the scalar's precision,
-/// so the relative error of the increment does not depend on `dt` (a coefficient `dt w`
-/// rounded to a fixed-point format would carry an error relative to `dt` itself: Q16.16
-/// holds `2^-10 / 3` with 6 significant bits).
+/// `v + dt (w f)`, the velocity update of the Euler schemes and the stages of midpoint. In
+/// fixed point the acceleration `w f` first, then its increment: each product rounds once at
+/// the format's absolute resolution, so the increment's error does not depend on `dt`, while a
+/// coefficient `dt w` rounded to the format would carry an error relative to `dt` itself
+/// (Q16.16 holds `2^-10 / 3` with 6 significant bits). In floats `(dt w) f`: relative rounding
+/// makes both orders equally accurate, and the coefficient is one multiplication per particle
+/// instead of one per component.
 #[inline(always)]
 pub(crate) fn kick<S: Scalar, const D: usize>(v: [S; D], dt: S, w: S, f: [S; D]) -> Option<[S; D]> {
-    crate::vector::add_scaled(v, dt, crate::vector::scale(w, f)?)
+    if S::IS_FIXED {
+        crate::vector::add_scaled(v, dt, crate::vector::scale(w, f)?)
+    } else {
+        crate::vector::add_scaled(v, dt.checked_mul(w)?, f)
+    }
 }
 
 /// [`kick`] with an overflow flag instead of an `Option`: `(value, false)` exactly when
@@ -287,24 +293,38 @@ pub(crate) fn kick<S: Scalar, const D: usize>(v: [S; D], dt: S, w: S, f: [S; D])
 pub(crate) fn kick_flagged<S: Scalar, const D: usize>(v: [S; D], dt: S, w: S, f: [S; D]) -> ([S; D], bool) {
     let mut out = v;
     let mut overflow = false;
+    let (h, k) = if S::IS_FIXED { (S::ZERO, false) } else { dt.overflowing_mul(w) };
     for (o, f) in out.iter_mut().zip(f) {
-        let (a, l) = w.overflowing_mul(f);
-        let (p, m) = dt.overflowing_mul(a);
+        let (p, l, m) = if S::IS_FIXED {
+            let (a, l) = w.overflowing_mul(f);
+            let (p, m) = dt.overflowing_mul(a);
+            (p, l, m)
+        } else {
+            let (p, m) = h.overflowing_mul(f);
+            (p, false, m)
+        };
         let (r, n) = o.overflowing_add(p);
-        overflow |= l | m | n;
+        overflow |= k | l | m | n;
         *o = r;
     }
     (out, overflow)
 }
 
 /// One component of an Euler step with overflow flags: `(x', v', overflow)` for
-/// `v' = v + dt (w f)` and `x' = x + dt v` (`SYMPLECTIC`: `x + dt v'`), each operation as
+/// `v' = v + dt (w f)` (in the order of [`kick`]) and `x' = x + dt v` (`SYMPLECTIC`: `x + dt v'`), each operation as
 /// [`kick`] and [`vector::add_scaled`](crate::vector::add_scaled) compute it. Shared by the
 /// Euler kernels and the fused grid step, so that both compute the same bits.
 #[inline(always)]
 pub(crate) fn euler_component<S: Scalar, const SYMPLECTIC: bool>(x: S, v: S, w: S, f: S, dt: S) -> (S, S, bool) {
-    let (acc, a) = w.overflowing_mul(f);
-    let (p, b) = dt.overflowing_mul(acc);
+    let (p, a, b) = if S::IS_FIXED {
+        let (acc, a) = w.overflowing_mul(f);
+        let (p, b) = dt.overflowing_mul(acc);
+        (p, a, b)
+    } else {
+        let (h, a) = dt.overflowing_mul(w);
+        let (p, b) = h.overflowing_mul(f);
+        (p, a, b)
+    };
     let (nv, c) = v.overflowing_add(p);
     let (q, d) = dt.overflowing_mul(if SYMPLECTIC { nv } else { v });
     let (nx, e) = x.overflowing_add(q);
