@@ -355,3 +355,125 @@ fn networks_agree_with_f64<S: Scalar>((): ()) {
     eprintln!("largest deviations from f64: {worst:#?}");
 }
 per_scalar!(networks_agree_with_f64 { f32: f32 => (), q16_16: I16F16 => (), q8_24: I8F24 => () });
+
+/// The period and decay rate of a damped oscillator (m = 3, k = 12, b = 0.3: w0 = 2, 20
+/// periods) measured from a run: mean period between the first and last upward zero crossings
+/// (linear interpolation), decay rate from the log ratio of the first and last positive peaks
+/// (the largest sample of each period).
+fn period_and_decay<S: Scalar, I: Integrator<S, 1> + Default>(dt: f64) -> (f64, f64) {
+    let (m, k, b) = (3.0, 12.0, 0.3);
+    let particles = [Particle::free([s::<S>(1.0)], [S::ZERO], s(m)).unwrap()];
+    let mut sys = DynSystem::new(&particles, [AnchorSpring::new(0, [S::ZERO], s(k), s(b)).unwrap()]).unwrap();
+    let mut integrator = I::default();
+    let steps = (20.0 * std::f64::consts::TAU / 2.0 / dt) as usize;
+    let (mut crossings, mut peaks) = (Vec::new(), Vec::new());
+    let (mut prev, mut best) = (1.0_f64, (0.0_f64, 0.0_f64));
+    for i in 1..=steps {
+        sys.step(&mut integrator, s(dt)).unwrap();
+        let x = sys.position(0).unwrap()[0].to_f64();
+        let t = i as f64 * dt;
+        if prev < 0.0 && x >= 0.0 {
+            crossings.push(t - dt * x / (x - prev));
+            if best.1 > 0.0 {
+                peaks.push(best);
+            }
+            best = (0.0, 0.0);
+        }
+        if x > best.1 {
+            best = (t, x);
+        }
+        prev = x;
+    }
+    let period = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    let ((t0, a0), (t1, a1)) = (peaks[0], peaks[peaks.len() - 1]);
+    (period, (a0 / a1).ln() / (t1 - t0))
+}
+
+/// The oscillator's period and decay rate over 20 periods, against the exact `2 pi / w_d` and
+/// `b / 2m`, at `dt = 2^-6` and `2^-8`: for the second- and fourth-order schemes the errors must
+/// not grow as `dt` shrinks beyond the rounding floor, and in every scalar both stay within
+/// 2e-3 (the old Q16.16 bias shifted the effective time step by up to 1.6 %). The floor, from
+/// the error model: after `n` steps a position carries about `sqrt(n) / 2` units of rounding;
+/// on the last peak (amplitude `e^-3` of the first, 59 s later) that is a relative decay-rate
+/// error of `sqrt(n) / 2 * unit / (0.05 * 59 * 0.05)`, about `7 sqrt(n) / 2` units.
+fn oscillator_period_and_decay_have_no_bias<S: Scalar>((): ()) {
+    fn each<S: Scalar, I: Integrator<S, 1> + Default>() {
+        let (m, k, b) = (3.0_f64, 12.0_f64, 0.3_f64);
+        let wd = (k / m - (b / (2.0 * m)).powi(2)).sqrt();
+        let (period, decay) = (std::f64::consts::TAU / wd, b / (2.0 * m));
+        let steps = 20.0 * std::f64::consts::TAU / 2.0 * 256.0;
+        let floor = 7.0 * steps.sqrt() / 2.0 * S::EPSILON.to_f64();
+        let errors: Vec<(f64, f64)> = [6, 8]
+            .iter()
+            .map(|&e| {
+                let (p, d) = period_and_decay::<S, I>(2f64.powi(-e));
+                (((p - period) / period).abs(), ((d - decay) / decay).abs())
+            })
+            .collect();
+        for &(ep, ed) in &errors {
+            assert!(ep < 2e-3 && ed < 2e-3, "{} {}: {errors:?}", I::NAME, S::NAME);
+        }
+        assert!(errors[1].0 <= errors[0].0 + floor, "{} {} period: {errors:?}", I::NAME, S::NAME);
+        assert!(errors[1].1 <= errors[0].1 + floor, "{} {} decay: {errors:?}", I::NAME, S::NAME);
+    }
+    each::<S, Midpoint>();
+    each::<S, Heun>();
+    each::<S, Rk4>();
+    each::<S, VelocityVerlet>();
+}
+per_scalar!(oscillator_period_and_decay_have_no_bias { f32: f32 => (), f64: f64 => (), q16_16: I16F16 => (), q8_24: I8F24 => () });
+/// The symplectic schemes keep an undamped oscillator's energy over 20 periods (m = 3, k = 12)
+/// in every scalar at `dt = 2^-6, 2^-8, 2^-10`, within 5e-3: symplectic Euler's bounded
+/// oscillation is about `w dt / 2` (1.6e-2 at 2^-6, measured 2.8e-3), velocity Verlet's about
+/// `(w dt)^2`, and Q16.16 rounding adds about 1e-3. (Velocity Verlet's `dt^2 / 2 a` term, when
+/// rounded on its own, fell below one unit of Q16.16 at small `dt` and the energy drifted by
+/// 13 %.)
+fn symplectic_schemes_keep_energy<S: Scalar>((): ()) {
+    fn energy<S: Scalar, I: Integrator<S, 1> + Default>(dt: f64) -> f64 {
+        let particles = [Particle::free([s::<S>(1.0)], [S::ZERO], s(3.0)).unwrap()];
+        let mut sys = DynSystem::new(&particles, [AnchorSpring::new(0, [S::ZERO], s(12.0), S::ZERO).unwrap()]).unwrap();
+        let e0 = sys.diagnostics().unwrap().total.to_f64();
+        let mut integrator = I::default();
+        for _ in 0..(20.0 * std::f64::consts::PI / dt) as usize {
+            sys.step(&mut integrator, s(dt)).unwrap();
+        }
+        sys.diagnostics().unwrap().total.to_f64() / e0
+    }
+    for e in [6, 10, 8] {
+        let dt = 2f64.powi(-e);
+        for (name, ratio) in [
+            ("symplectic-euler", energy::<S, SymplecticEuler>(dt)),
+            ("velocity-verlet", energy::<S, VelocityVerlet>(dt)),
+        ] {
+            assert!((ratio - 1.0).abs() < 5e-3, "{name} {} dt 2^-{e}: energy x{ratio}", S::NAME);
+        }
+    }
+}
+per_scalar!(symplectic_schemes_keep_energy { f32: f32 => (), f64: f64 => (), q16_16: I16F16 => (), q8_24: I8F24 => () });
+
+/// Implicit midpoint in f64 converges at order 2 down to `dt = 2^-14` (relative error about
+/// 1e-10 there): Newton iterates to the residual's rounding floor, so the solve adds no floor
+/// of its own (stopping at a tolerance of 3.7e-11 per step, it was measured to flatten near
+/// 1e-9). Error ratios over
+/// each quartering of `dt` must stay above 12 (16 for an exact order 2).
+#[test]
+fn implicit_midpoint_has_no_accuracy_floor() {
+    let (m, k, b) = (1.0, 4.0, 0.4);
+    let exact = mote::DampedOscillator::new(m, k, b).unwrap().state_at(1.0, 0.0, 1.0).position;
+    let errors: Vec<f64> = [8, 10, 12, 14]
+        .iter()
+        .map(|&e| {
+            let dt = 2f64.powi(-e);
+            let particles = [Particle::free([1.0], [0.0], m).unwrap()];
+            let mut sys = DynSystem::new(&particles, [AnchorSpring::new(0, [0.0], k, b).unwrap()]).unwrap();
+            let mut im = ImplicitMidpoint::default();
+            for _ in 0..1 << e {
+                sys.step(&mut im, dt).unwrap();
+            }
+            ((sys.position(0).unwrap()[0] - exact) / exact).abs()
+        })
+        .collect();
+    for w in errors.windows(2) {
+        assert!(w[0] / w[1] > 12.0, "{errors:?}");
+    }
+}

@@ -68,9 +68,11 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for VelocityVerlet {
         {
             let e = overflow(i);
             *f0 = scale(w, *f0).ok_or(e)?;
-            let dv = scale(dt, *f0).ok_or(e)?; // dt a_k
-            *nx = axpy(axpy(*x, dt, *v).ok_or(e)?, half, dv).ok_or(e)?;
-            *vp = add(*v, dv).ok_or(e)?;
+            // x + dt (v + dt/2 a_k): the half-step velocity keeps the dt^2/2 a_k term at the
+            // velocity's resolution (rounded on its own, in fixed point it falls below one unit
+            // at small dt and the scheme loses it: 13 % energy drift over 20 periods in Q16.16)
+            *nx = axpy(*x, dt, axpy(*v, half, *f0).ok_or(e)?).ok_or(e)?;
+            *vp = axpy(*v, dt, *f0).ok_or(e)?;
         }
         evaluate(forces, nx, vp, mass, f1)?;
         // v + dt/2 (a_k + a_{k+1}): the sum of the accelerations rounds once
