@@ -300,11 +300,11 @@ scheme! {
 /// - Q16.16: 3e-3. Each step rounds every increment to half a unit (2^-17) and the implicit
 ///   schemes stop Newton at the residual's rounding floor; over `T = 1` and up to 512 steps
 ///   these add up, partly cancelling, and the network's sensitivity amplifies them (measured
-///   at most 2.4e-3, velocity Verlet at `dt = 2^-9`; Forward Euler 3.0e-4);
+///   at most 1.5e-3, implicit midpoint; Forward Euler 3.0e-4);
 /// - Q8.24 runs the network scaled by 2^-5 (its range is 128): 8 bits finer and 5 bits
-///   smaller, the Q16.16 tolerance times 2^-8 (measured at most 8.7e-6);
+///   smaller, the Q16.16 tolerance times 2^-8 (measured at most 4.6e-6);
 /// - f32: 24 significant bits at |x| < 16, at most 2^-20 a unit, 16 times finer than Q16.16
-///   (measured at most 1.1e-5).
+///   (measured at most 6.4e-6).
 fn tolerance<S: Scalar>() -> f64 {
     match S::NAME {
         "q16.16" => 3e-3,
@@ -317,8 +317,8 @@ fn tolerance<S: Scalar>() -> f64 {
 /// Each scalar against `f64` on the committed random networks, every integrator, at
 /// `dt = 2^-7, 2^-8, 2^-9`: the `f64` run stays within a hundredth of the fixed-point range
 /// (checked), the scalar's run must succeed (no overflow, no failure to converge) and stay
-/// within its tolerance. The failures (25 of 54 Q16.16 implicit runs overflowed) are
-/// among these cases.
+/// within its tolerance. The implicit solvers' old overflows (25 of 54 Q16.16 runs of backward
+/// Euler and implicit midpoint) are among these cases.
 fn networks_agree_with_f64<S: Scalar>((): ()) {
     fn each<S: Scalar, I: Scheme>(worst: &mut Vec<String>) {
         let mut largest_dev = 0.0_f64;

@@ -283,9 +283,10 @@ fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 /// - the largest residual component is at most `4 eps` (`eps` the scalar's resolution at 1):
 ///   in fixed point each component is rounded to half a unit, so the residual cannot get
 ///   smaller, and iterating on rounding noise makes it grow until an inner product overflows;
-/// - an iteration would make the residual norm larger than the smallest it has been while
-///   that residual is within `64 eps` of the resolution (stagnation: the iteration is not
-///   taken), or more than 1024 times larger (divergence);
+/// - an iteration would make the residual norm larger than the smallest it has been while the
+///   residual is within `64 eps` of the resolution (stagnation: the iteration is not taken,
+///   so the residual never grows out of the rounding floor), or more than 1024 times larger
+///   (divergence);
 /// - an operation of the iteration overflows, or `p . A p <= 0` (not positive definite
 ///   along `p`, or underflow): the iteration is not taken.
 ///
@@ -325,7 +326,7 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         let Some((alpha, next)) = cg_trial(state, forces, (cx, cv), (r, p, ap, dv)) else {
             break;
         };
-        let stagnant = next > best && largest_after(r, ap, alpha).is_none_or(|l| l <= noise);
+        let stagnant = next > best && largest(r).is_none_or(|l| l <= noise);
         let diverging = shrunk(next, 10).is_some_and(|n| n > best);
         if stagnant || diverging {
             break;
@@ -402,21 +403,6 @@ fn largest<S: Scalar, const D: usize>(r: &[[S; D]]) -> Option<S> {
         let a = c.checked_abs()?;
         if a > out {
             out = a;
-        }
-    }
-    Some(out)
-}
-
-/// The largest component magnitude of `r - alpha ap`; `None` on overflow.
-fn largest_after<S: Scalar, const D: usize>(r: &[[S; D]], ap: &[[S; D]], alpha: S) -> Option<S> {
-    let neg_alpha = S::ZERO.checked_sub(alpha)?;
-    let mut out = S::ZERO;
-    for (r, ap) in r.iter().zip(ap) {
-        for c in add_scaled(*r, neg_alpha, *ap)? {
-            let a = c.checked_abs()?;
-            if a > out {
-                out = a;
-            }
         }
     }
     Some(out)
