@@ -262,8 +262,7 @@ impl_float!(f64, u64, "f64", libm::sqrt);
 /// The exact product `a b` of two `i32`, widened: `i64::from(a) * i64::from(b)`, except on
 /// ARMv6-M (Cortex-M0/M0+, the Arm targets without 32-bit atomics), which has no 32 x 32 -> 64
 /// multiply: there LLVM calls the general 64 x 64 `__aeabi_lmul` (about 45 instructions with
-/// its call), and [`wide_mul_halves`] does it inline in about 20 (measured on the M0 board: the
-/// Q16.16 lattice step 1683 -> see `firmware/budgets.txt`).
+/// its call), and [`wide_mul_halves`] does it inline in about 20.
 #[inline(always)]
 fn wide_mul_i32(a: i32, b: i32) -> i64 {
     if cfg!(all(target_arch = "arm", not(target_has_atomic = "32"))) {

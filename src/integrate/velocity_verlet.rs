@@ -9,7 +9,7 @@ use crate::{Force, Scalar, StepError};
 ///
 /// ```text
 /// a_k = f(x_k, v_k) / m
-/// x_{k+1} = x_k + dt v_k + dt^2/2 a_k
+/// x_{k+1} = x_k + dt (v_k + dt/2 a_k)        (= x_k + dt v_k + dt^2/2 a_k)
 /// a_{k+1} = f(x_{k+1}, v_k + dt a_k) / m
 /// v_{k+1} = v_k + dt/2 (a_k + a_{k+1})
 /// ```
@@ -69,8 +69,8 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for VelocityVerlet {
             let e = overflow(i);
             *f0 = scale(w, *f0).ok_or(e)?;
             // x + dt (v + dt/2 a_k): the half-step velocity keeps the dt^2/2 a_k term at the
-            // velocity's resolution (rounded on its own, in fixed point it falls below one unit
-            // at small dt and the scheme loses it: 13 % energy drift over 20 periods in Q16.16)
+            // velocity's resolution; rounded on its own, in fixed point that term falls below
+            // one unit at small dt and the scheme loses it (and with it, energy conservation)
             *nx = axpy(*x, dt, axpy(*v, half, *f0).ok_or(e)?).ok_or(e)?;
             *vp = axpy(*v, dt, *f0).ok_or(e)?;
         }
