@@ -60,37 +60,17 @@ pub(crate) fn spectral_radius(g: &mut [f64], scratch: &mut [f64], n: usize) -> f
 }
 
 /// The largest `h` at which `radius(h) <= 1 + 1e-12`, searched upwards from `start` (stable
-/// `dt` assumed to form an interval from 0): factors of 1.25 up to the first unstable `h`
-/// (down by halving from `start` when it is not stable), 50 bisections, then corrected to
-/// where the radius is 1 (see [`crate::stability::to_radius_one`]).
+/// `dt` assumed to form an interval from 0; halved first until stable when it is not), by
+/// factors of 1.25 and 50 bisections ([`crate::stability::crossing`]).
 pub(crate) fn limit(start: f64, radius: &mut dyn FnMut(f64) -> Result<f64, StepError>) -> Result<f64, StepError> {
-    let mut stable = |h: f64| radius(h).map(|r| r <= 1.0 + 1e-12);
     let mut lo = if start.is_finite() && start > 0.0 { start } else { 1e-6 };
     let mut tries = 0;
-    while !stable(lo)? {
+    while radius(lo)? > 1.0 + 1e-12 {
         lo *= 0.5;
         tries += 1;
         if tries > 60 {
             return Ok(0.0);
         }
     }
-    let ceiling = lo * 1e6;
-    let mut hi = lo * 1.25;
-    while stable(hi)? {
-        lo = hi;
-        hi *= 1.25;
-        if hi > ceiling {
-            return Ok(f64::INFINITY);
-        }
-    }
-    for _ in 0..50 {
-        let mid = 0.5 * (lo + hi);
-        if stable(mid)? {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let (at, below) = (radius(lo)?, radius(lo * (1.0 - 1e-8))?);
-    Ok(crate::stability::to_radius_one(lo, at, below))
+    crate::stability::crossing(lo, 1.25, lo * 1e6, 50, radius)
 }

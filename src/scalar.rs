@@ -458,6 +458,18 @@ mod tests {
     use super::*;
     use fixed::types::{I8F24, I16F16};
 
+    /// Random operands of every magnitude (a random number of the low bits, random sign), from
+    /// a xorshift generator started at `seed`.
+    fn operands(mut seed: u64) -> impl FnMut() -> i64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let v = (seed as i64) >> (seed >> 58).min(62);
+            if seed & 1 == 0 { v } else { -v }
+        }
+    }
+
     #[test]
     fn float_finiteness_by_bits() {
         for x in [0.0_f32, -0.0, 1.0, f32::MAX, f32::MIN_POSITIVE, 1e-45, -3.5] {
@@ -546,16 +558,7 @@ mod tests {
             let up = rem > one / 2 || (rem == one / 2 && floor % 2 != 0);
             Some(floor + i128::from(up)).filter(|r| (min..=max).contains(r))
         }
-        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            // every magnitude: a random number of the low bits, random sign
-            let bits = (seed >> 58) as u32;
-            let v = (seed as i64) >> bits.min(62);
-            if seed & 1 == 0 { v } else { -v }
-        };
+        let mut next = operands(0x2545_f491_4f6c_dd1d_u64);
         let check32 = |a: i32, b: i32| {
             let want = reference(a.into(), b.into(), 16, i32::MIN.into(), i32::MAX.into());
             let got = Scalar::checked_mul(I16F16::from_bits(a), I16F16::from_bits(b)).map(|r| i128::from(r.to_bits()));
@@ -628,14 +631,7 @@ mod tests {
         assert_eq!(Scalar::checked_div(q(2 << 16), q(3 << 16)), Some(q(43691))); // 43690.67
         assert_eq!(Scalar::checked_div(I16F16::MIN, q(-1 << 16)), None);
         assert_eq!(Scalar::checked_div(I16F16::ONE, I16F16::ZERO), None);
-        let mut seed = 0x0bad_5eed_1234_5678_u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            let v = (seed as i64) >> (seed >> 58).min(62);
-            if seed & 1 == 0 { v } else { -v }
-        };
+        let mut next = operands(0x0bad_5eed_1234_5678_u64);
         let edges = [0_i64, 1, -1, 2, -2, 3, i64::from(i32::MAX), i64::from(i32::MIN), 1 << 16, i64::MAX, i64::MIN];
         let pairs = edges.iter().flat_map(|&a| edges.iter().map(move |&b| (a, b)));
         for (a, b) in pairs.chain((0..100_000).map(|_| (next(), next()))) {
@@ -673,14 +669,7 @@ mod tests {
                 }
             }
         }
-        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            let v = (seed as i64) >> (seed >> 58).min(62);
-            if seed & 1 == 0 { v } else { -v }
-        };
+        let mut next = operands(0x9e37_79b9_7f4a_7c15_u64);
         let edges = [0_i64, 1, -1, i64::from(i32::MAX), i64::from(i32::MIN), i64::MAX, i64::MIN, 1 << 31];
         for &a in &edges {
             for &b in &edges {

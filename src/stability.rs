@@ -141,30 +141,51 @@ fn mode_limit<I: Scheme>(w2: f64, beta: f64) -> f64 {
     if rate.is_nan() || rate <= 0.0 {
         return f64::INFINITY;
     }
-    let (mut lo, mut hi) = (1e-6 / rate, 1e-6 / rate);
+    let lo = 1e-6 / rate;
     if !stable(lo) {
         return 0.0;
     }
+    let mut radius = |h: f64| Ok::<f64, core::convert::Infallible>(spectral_radius::<I>(w2, beta, h));
+    match crossing(lo, 1.5, 1e6 / rate, 60, &mut radius) {
+        Ok(limit) => limit,
+        Err(never) => match never {},
+    }
+}
+
+/// The largest `h` at which `radius(h) <= 1 + 1e-12`, searched from `lo` (which must satisfy
+/// it): `h` grows by factors of `growth` up to the first that does not (`f64::INFINITY` when
+/// that passes `ceiling`), the bracket is bisected `bisections` times, and the result is moved
+/// to where the radius is 1 ([`to_radius_one`]). Both advisors search this way: the bound on
+/// sampled modes and the exact limit of a linearised system.
+pub(crate) fn crossing<E>(
+    mut lo: f64,
+    growth: f64,
+    ceiling: f64,
+    bisections: u32,
+    radius: &mut dyn FnMut(f64) -> Result<f64, E>,
+) -> Result<f64, E> {
+    let mut stable = |h: f64| radius(h).map(|r| r <= 1.0 + 1e-12);
+    let mut hi = lo * growth;
     loop {
-        hi *= 1.5;
-        if hi > 1e6 / rate {
-            return f64::INFINITY;
+        if hi > ceiling {
+            return Ok(f64::INFINITY);
         }
-        if !stable(hi) {
+        if !stable(hi)? {
             break;
         }
         lo = hi;
+        hi = lo * growth;
     }
-    for _ in 0..60 {
+    for _ in 0..bisections {
         let mid = 0.5 * (lo + hi);
-        if stable(mid) {
+        if stable(mid)? {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    let below = spectral_radius::<I>(w2, beta, lo * (1.0 - 1e-8));
-    to_radius_one(lo, spectral_radius::<I>(w2, beta, lo), below)
+    let (at, below) = (radius(lo)?, radius(lo * (1.0 - 1e-8))?);
+    Ok(to_radius_one(lo, at, below))
 }
 
 /// The limit `h` found where the spectral radius first exceeds `1 + 1e-12` (the slack lets a

@@ -148,8 +148,7 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             // is the solution when within the tolerance, and the step returns it; a correction
             // at the resolution that fails above the tolerance means the solver cannot reach
             // it here.
-            let fastest = largest(vn).ok_or(none)?;
-            let speed = if S::IS_FIXED || fastest < S::ONE { S::ONE } else { fastest };
+            let speed = speed_of(vn).ok_or(none)?;
             let noise = settings.tolerance.checked_mul(speed).ok_or(none)?;
             let resolution = largest(dv).is_some_and(|l| l <= S::EPSILON.checked_mul(speed).unwrap_or(l));
             if stalls >= 4 || resolution {
@@ -188,8 +187,7 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         // A correction of at most one unit of resolution (relative to the speed, in floats)
         // from a solve that took a step: the iterate after it cannot be improved in this
         // scalar, whatever its residual's rounding floor is.
-        let fastest = largest(vn).ok_or(none)?;
-        let speed = if S::IS_FIXED || fastest < S::ONE { S::ONE } else { fastest };
+        let speed = speed_of(vn).ok_or(none)?;
         let unit = scaled(S::EPSILON, 4).and_then(|u| u.checked_mul(speed)).ok_or(none)?;
         resolved = taken > 0 && largest(dv).is_some_and(|l| l <= unit);
         // v' + dv, with dv halved until the sum fits (a step that overflows the format is no
@@ -320,13 +318,14 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let stop = rr.checked_mul(settings.cg_tolerance.checked_mul(settings.cg_tolerance).ok_or(none)?).ok_or(none)?;
     let mut best = rr;
     for _ in 0..settings.cg_iterations {
-        if rr <= stop || rr == S::ZERO || largest(r).is_none_or(|l| l <= floor) {
+        let top = largest(r);
+        if rr <= stop || rr == S::ZERO || top.is_none_or(|l| l <= floor) {
             break;
         }
-        let Some((alpha, next)) = cg_trial(state, forces, (cx, cv), (r, p, ap, dv)) else {
+        let Some((alpha, next)) = cg_trial(state, forces, (cx, cv), rr, (r, p, ap, dv)) else {
             break;
         };
-        let stagnant = next > best && largest(r).is_none_or(|l| l <= noise);
+        let stagnant = next > best && top.is_none_or(|l| l <= noise);
         let diverging = shrunk(next, 10).is_some_and(|n| n > best);
         if stagnant || diverging {
             break;
@@ -363,12 +362,13 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 /// The CG residual, direction, product buffer and iterate of a trial iteration.
 type Trial<'a, S, const D: usize> = (&'a [[S; D]], &'a [[S; D]], &'a mut [[S; D]], &'a [[S; D]]);
 
-/// One CG iteration computed without being taken: `ap = A p`, the step `alpha = rr / p.Ap` and
-/// the next residual's `r.r`, or `None` when an operation overflows or `p.Ap <= 0`.
+/// One CG iteration computed without being taken: `ap = A p`, the step `alpha = rr / p.Ap`
+/// (`rr = r.r`) and the next residual's `r.r`, or `None` when an operation overflows or `p.Ap <= 0`.
 fn cg_trial<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     state: State<'_, S, D>,
     forces: &F,
     (cx, cv): (S, S),
+    rr: S,
     (r, p, ap, dv): Trial<'_, S, D>,
 ) -> Option<(S, S)> {
     for (ap, (p, &m)) in ap.iter_mut().zip(p.iter().zip(state.mass)) {
@@ -384,7 +384,6 @@ fn cg_trial<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     if pap.partial_cmp(&S::ZERO) != Some(core::cmp::Ordering::Greater) {
         return None;
     }
-    let rr = dot_all(r, r).ok()?;
     let alpha = rr.checked_div(pap)?;
     let neg_alpha = S::ZERO.checked_sub(alpha)?;
     let mut next = S::ZERO;
@@ -394,6 +393,13 @@ fn cg_trial<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         next = next.checked_add(dot(nr, nr)?)?;
     }
     Some((alpha, next))
+}
+
+/// The scale of the velocity-unit tolerances: `max(1, max |vn_i|)` for floats (relative
+/// precision), 1 for fixed point (absolute resolution); `None` on overflow.
+fn speed_of<S: Scalar, const D: usize>(vn: &[[S; D]]) -> Option<S> {
+    let fastest = largest(vn)?;
+    Some(if S::IS_FIXED || fastest < S::ONE { S::ONE } else { fastest })
 }
 
 /// The largest component magnitude of `r`; `None` on overflow.

@@ -293,29 +293,20 @@ pub(crate) fn kick<S: Scalar, const D: usize>(v: [S; D], dt: S, w: S, f: [S; D])
 pub(crate) fn kick_flagged<S: Scalar, const D: usize>(v: [S; D], dt: S, w: S, f: [S; D]) -> ([S; D], bool) {
     let mut out = v;
     let mut overflow = false;
-    let (h, k) = if S::IS_FIXED { (S::ZERO, false) } else { dt.overflowing_mul(w) };
     for (o, f) in out.iter_mut().zip(f) {
-        let (p, l, m) = if S::IS_FIXED {
-            let (a, l) = w.overflowing_mul(f);
-            let (p, m) = dt.overflowing_mul(a);
-            (p, l, m)
-        } else {
-            let (p, m) = h.overflowing_mul(f);
-            (p, false, m)
-        };
-        let (r, n) = o.overflowing_add(p);
-        overflow |= k | l | m | n;
+        let (p, a) = increment_flagged(dt, w, f);
+        let (r, b) = o.overflowing_add(p);
+        overflow |= a | b;
         *o = r;
     }
     (out, overflow)
 }
 
-/// One component of an Euler step with overflow flags: `(x', v', overflow)` for
-/// `v' = v + dt (w f)` (in the order of [`kick`]) and `x' = x + dt v` (`SYMPLECTIC`: `x + dt v'`), each operation as
-/// [`kick`] and [`vector::add_scaled`](crate::vector::add_scaled) compute it. Shared by the
-/// Euler kernels and the fused grid step, so that both compute the same bits.
+/// One component of [`kick`]'s increment, `dt (w f)` in fixed point and `(dt w) f` in floats,
+/// with an overflow flag (in floats `dt w` is the same for every component of a particle, and
+/// the compiler computes it once).
 #[inline(always)]
-pub(crate) fn euler_component<S: Scalar, const SYMPLECTIC: bool>(x: S, v: S, w: S, f: S, dt: S) -> (S, S, bool) {
+fn increment_flagged<S: Scalar>(dt: S, w: S, f: S) -> (S, bool) {
     let (p, a, b) = if S::IS_FIXED {
         let (acc, a) = w.overflowing_mul(f);
         let (p, b) = dt.overflowing_mul(acc);
@@ -325,10 +316,20 @@ pub(crate) fn euler_component<S: Scalar, const SYMPLECTIC: bool>(x: S, v: S, w: 
         let (p, b) = h.overflowing_mul(f);
         (p, a, b)
     };
+    (p, a | b)
+}
+
+/// One component of an Euler step with overflow flags: `(x', v', overflow)` for
+/// `v' = v + dt (w f)` (in the order of [`kick`]) and `x' = x + dt v` (`SYMPLECTIC`: `x + dt v'`), each operation as
+/// [`kick`] and [`vector::add_scaled`](crate::vector::add_scaled) compute it. Shared by the
+/// Euler kernels and the fused grid step, so that both compute the same bits.
+#[inline(always)]
+pub(crate) fn euler_component<S: Scalar, const SYMPLECTIC: bool>(x: S, v: S, w: S, f: S, dt: S) -> (S, S, bool) {
+    let (p, a) = increment_flagged(dt, w, f);
     let (nv, c) = v.overflowing_add(p);
     let (q, d) = dt.overflowing_mul(if SYMPLECTIC { nv } else { v });
     let (nx, e) = x.overflowing_add(q);
-    (nx, nv, a | b | c | d | e)
+    (nx, nv, a | c | d | e)
 }
 
 /// [`euler_component`] over flat components, with the finiteness key maximum and the overflow
