@@ -2,7 +2,7 @@
 //! builds it, and the naive Rust baseline the issue asks for.
 #![allow(dead_code)]
 
-use mote::{Particle, Scalar, Spring};
+use motes::{Particle, Scalar, Spring};
 
 /// Spacing, stiffness, relative damping, mass and time step of the C++ kernels.
 pub const DX: f64 = 0.025;

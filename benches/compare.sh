@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# mote against the C++ kernels of ../shared/bench (same physics, same machine), side by side.
+# motes against the C++ kernels of ../shared/bench (same physics, same machine), side by side.
 #
 #   benches/compare.sh [ROUNDS] [SIZES...]      e.g. benches/compare.sh 7 40 200 1000
 #
-# Builds lattice_{ref,soa,odeint}.cpp with g++ -O3 -march=native and mote's
+# Builds lattice_{ref,soa,odeint}.cpp with g++ -O3 -march=native and motes'
 # examples/lattice_timing.rs with -C target-cpu=native; runs every program once per round, in
 # turn (so that machine noise hits all alike), for each size C (a (C+1) x (C+1) lattice);
 # checks that every program ends in the same state as lattice_soa.cpp to within f32 rounding
@@ -12,7 +12,7 @@
 # scaled down as 1/particles above, at least 20). Exit 1 on a checksum mismatch.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
-bench="${MOTE_CPP_BENCH:-$here/../shared/bench}"
+bench="${MOTES_CPP_BENCH:-$here/../shared/bench}"
 rounds="${1:-5}"
 shift || true
 sizes=("$@")
@@ -31,26 +31,26 @@ for p in ref soa odeint; do
 done
 (cd "$here" && RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR="$here/target/native" \
     cargo build --quiet --release --features std --example lattice_timing)
-mote="$here/target/native/release/examples/lattice_timing"
+motes="$here/target/native/release/examples/lattice_timing"
 
 programs=()
 for p in ref soa odeint; do [ -x "$out/cpp-$p" ] && programs+=("cpp-$p"); done
-programs+=(mote-grid mote-list rust-naive)
-# PROGRAMS="cpp-soa mote-grid" runs only those (cpp-soa, the reference, is always kept);
-# mote-f64 and mote-q16 (the grid in f64 and Q16.16) run only when named there.
+programs+=(motes-grid motes-list rust-naive)
+# PROGRAMS="cpp-soa motes-grid" runs only those (cpp-soa, the reference, is always kept);
+# motes-f64 and motes-q16 (the grid in f64 and Q16.16) run only when named there.
 if [ -n "${PROGRAMS:-}" ]; then
-    keep=(cpp-soa); for p in "${programs[@]}" mote-f64 mote-q16; do [[ " $PROGRAMS " == *" $p "* && $p != cpp-soa ]] && keep+=("$p"); done
+    keep=(cpp-soa); for p in "${programs[@]}" motes-f64 motes-q16; do [[ " $PROGRAMS " == *" $p "* && $p != cpp-soa ]] && keep+=("$p"); done
     programs=("${keep[@]}")
 fi
 
 run() { # program C steps -> "checksum ns_per_particle"
     case "$1" in
         cpp-*) "$out/$1" "$2" "$3" ;;
-        mote-grid) "$mote" grid "$2" "$3" ;;
-        mote-list) "$mote" list "$2" "$3" ;;
-        mote-f64) "$mote" grid-f64 "$2" "$3" ;;
-        mote-q16) "$mote" grid-q16 "$2" "$3" ;;
-        rust-naive) "$mote" naive "$2" "$3" ;;
+        motes-grid) "$motes" grid "$2" "$3" ;;
+        motes-list) "$motes" list "$2" "$3" ;;
+        motes-f64) "$motes" grid-f64 "$2" "$3" ;;
+        motes-q16) "$motes" grid-q16 "$2" "$3" ;;
+        rust-naive) "$motes" naive "$2" "$3" ;;
     esac | awk '{print $2, $6}'
 }
 
@@ -78,7 +78,7 @@ for c in "${sizes[@]}"; do
         lo=$(echo "${times[$p]}" | least)
         # Q16.16 cannot hold dt = 0.01 (it steps 655 / 65536 = 0.0099945) and rounds each
         # product to 2^-16: its checksum agrees to 1e-2 relative (5e-3 at 41 x 41).
-        t="$tol"; [ "$p" = mote-q16 ] && t=1e-2
+        t="$tol"; [ "$p" = motes-q16 ] && t=1e-2
         ok=$(awk -v a="${sums[$p]}" -v b="${sums[cpp-soa]}" -v t="$t" 'BEGIN {d = a - b; if (d < 0) d = -d; s = b < 0 ? -b : b; print (d <= t * s) ? "same" : "DIFFERENT"}')
         [ "$ok" = same ] || status=1
         printf '%-6s %-11s %12.3f %8.2f %8.3f %8.2f %10s  %s\n' "$c" "$p" "$m" "$(awk -v a="$m" -v b="$soa" 'BEGIN {print a / b}')" \

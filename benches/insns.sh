@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
-# Instructions per particle-sub-step of mote and of the C++ kernels of ../shared/bench, counted
+# Instructions per particle-sub-step of motes and of the C++ kernels of ../shared/bench, counted
 # by valgrind's callgrind (repeatable, unlike wall time on a shared machine).
 #
 #   benches/insns.sh [C...]        e.g. benches/insns.sh 40 200
 #
 # Everything is built for x86-64-v3 (AVX2 + FMA; valgrind does not run AVX-512): g++ -O3
-# -march=x86-64-v3 and mote's examples/lattice_timing.rs with -C target-cpu=x86-64-v3. Each
+# -march=x86-64-v3 and motes' examples/lattice_timing.rs with -C target-cpu=x86-64-v3. Each
 # program runs twice, for S1 and S2 sub-steps (default 100 and 300); the difference of the
 # counts, divided by (S2 - S1) and the particle count, excludes set-up and output.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
-bench="${MOTE_CPP_BENCH:-$here/../shared/bench}"
+bench="${MOTES_CPP_BENCH:-$here/../shared/bench}"
 sizes=("$@")
 [ ${#sizes[@]} -gt 0 ] || sizes=(40)
 s1="${S1:-100}" s2="${S2:-300}"
@@ -20,7 +20,7 @@ command -v valgrind >/dev/null || { echo "valgrind missing (apt-get install valg
 for p in ref soa; do g++ -O3 -march=x86-64-v3 -o "$out/cpp-$p" "$bench/lattice_$p.cpp"; done
 (cd "$here" && RUSTFLAGS="-C target-cpu=x86-64-v3" CARGO_TARGET_DIR="$here/target/v3" \
     cargo build --quiet --release --features std --example lattice_timing)
-mote="$here/target/v3/release/examples/lattice_timing"
+motes="$here/target/v3/release/examples/lattice_timing"
 
 count() { # command... -> instructions
     valgrind --tool=callgrind --callgrind-out-file=/dev/null "$@" 2>&1 >/dev/null |
@@ -29,14 +29,14 @@ count() { # command... -> instructions
 printf '%-6s %-11s %14s\n' C program insns/p-step
 for c in "${sizes[@]}"; do
     n=$(( (c + 1) * (c + 1) ))
-    for p in cpp-ref cpp-soa mote-grid mote-f64 mote-q16 mote-list rust-naive; do
+    for p in cpp-ref cpp-soa motes-grid motes-f64 motes-q16 motes-list rust-naive; do
         case "$p" in
             cpp-*) cmd=("$out/$p" "$c") ;;
-            mote-grid) cmd=("$mote" grid "$c") ;;
-            mote-f64) cmd=("$mote" grid-f64 "$c") ;;
-            mote-q16) cmd=("$mote" grid-q16 "$c") ;;
-            mote-list) cmd=("$mote" list "$c") ;;
-            rust-naive) cmd=("$mote" naive "$c") ;;
+            motes-grid) cmd=("$motes" grid "$c") ;;
+            motes-f64) cmd=("$motes" grid-f64 "$c") ;;
+            motes-q16) cmd=("$motes" grid-q16 "$c") ;;
+            motes-list) cmd=("$motes" list "$c") ;;
+            rust-naive) cmd=("$motes" naive "$c") ;;
         esac
         a=$(count "${cmd[@]}" "$s1")
         b=$(count "${cmd[@]}" "$s2")

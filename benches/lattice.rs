@@ -16,7 +16,7 @@ mod common;
 use common::{B, DT, K, Naive, lattice_particles, lattice_springs, s};
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput};
 use fixed::types::I16F16;
-use mote::{
+use motes::{
     AnchorSpring, BackwardEuler, DynSystem, Force, ForwardEuler, GridSprings, Heun, ImplicitMidpoint, Integrator,
     Midpoint, Particle, Rk4, Scalar, SymplecticEuler, VelocityVerlet,
 };
@@ -76,14 +76,14 @@ fn sizes(c: &mut Criterion) {
         let particles = lattice_particles::<f32>(cells);
         bench_step(
             &mut group,
-            BenchmarkId::from_parameter("mote grid"),
+            BenchmarkId::from_parameter("motes grid"),
             &particles,
             grid::<f32>(cells),
             ForwardEuler,
             DT,
         );
         let springs = lattice_springs::<f32>(cells);
-        bench_step(&mut group, BenchmarkId::from_parameter("mote spring list"), &particles, springs, ForwardEuler, DT);
+        bench_step(&mut group, BenchmarkId::from_parameter("motes spring list"), &particles, springs, ForwardEuler, DT);
         naive_baseline(&mut group, cells);
         group.finish();
     }
@@ -97,7 +97,7 @@ fn oscillators(c: &mut Criterion) {
         .map(|i| Particle::free([1.0 + i as f32 * 1e-4, 0.5, -0.25], [0.0; 3], 1.0 + (i % 7) as f32).unwrap())
         .collect();
     let anchors: Vec<_> = (0..n).map(|i| AnchorSpring::new(i, [0.0; 3], 4.0, 0.4).unwrap()).collect();
-    bench_step(&mut group, BenchmarkId::from_parameter("mote"), &particles, anchors, ForwardEuler, DT);
+    bench_step(&mut group, BenchmarkId::from_parameter("motes"), &particles, anchors, ForwardEuler, DT);
     // Baseline: the same update written naively.
     let x: Vec<[f32; 3]> = particles.iter().map(|p| p.position()).collect();
     let m: Vec<f32> = particles.iter().map(|p| p.mass().unwrap()).collect();

@@ -15,13 +15,13 @@ mod common;
 
 use common::{Naive, checksum, lattice_particles, lattice_springs};
 use fixed::types::I16F16;
-use mote::{DynSystem, Force, ForwardEuler, GridSprings, Scalar};
+use motes::{DynSystem, Force, ForwardEuler, GridSprings, Scalar};
 use std::process::ExitCode;
 use std::time::Instant;
 
-fn run<S: Scalar, F: Force<S, 3>>(c: usize, steps: usize, forces: F) -> Result<(f64, f64), mote::StepError> {
-    let mut sys = DynSystem::new(&lattice_particles::<S>(c), forces).map_err(|_| mote::StepError::InvalidTimeStep)?;
-    let dt = S::from_f64(0.01).ok_or(mote::StepError::InvalidTimeStep)?;
+fn run<S: Scalar, F: Force<S, 3>>(c: usize, steps: usize, forces: F) -> Result<(f64, f64), motes::StepError> {
+    let mut sys = DynSystem::new(&lattice_particles::<S>(c), forces).map_err(|_| motes::StepError::InvalidTimeStep)?;
+    let dt = S::from_f64(0.01).ok_or(motes::StepError::InvalidTimeStep)?;
     // Allocated before the clock starts, as the C++ programs allocate theirs.
     sys.reserve::<ForwardEuler>();
     let t0 = Instant::now();
@@ -32,8 +32,8 @@ fn run<S: Scalar, F: Force<S, 3>>(c: usize, steps: usize, forces: F) -> Result<(
     Ok((checksum(sys.positions().iter().map(|p| p.map(S::to_f64))), ns))
 }
 
-fn grid<S: Scalar>(c: usize) -> Result<GridSprings<S>, mote::StepError> {
-    let bad = mote::StepError::InvalidTimeStep;
+fn grid<S: Scalar>(c: usize) -> Result<GridSprings<S>, motes::StepError> {
+    let bad = motes::StepError::InvalidTimeStep;
     let (k, b) = (S::from_f64(1.0).ok_or(bad)?, S::from_f64(0.2).ok_or(bad)?);
     GridSprings::new(c + 1, c + 1, k).and_then(|g| g.with_damping(b)).map_err(|_| bad)
 }

@@ -2,7 +2,7 @@
 //!
 //! Run: `cargo run --release --example oscillator`
 
-use mote::{AnchorSpring, DampedOscillator, ForwardEuler, Particle, System};
+use motes::{AnchorSpring, DampedOscillator, ForwardEuler, Particle, System};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (m, k, b) = (1.0_f64, 4.0, 0.4);

@@ -11,7 +11,7 @@
 mod common;
 
 use common::lattice_particles;
-use mote::{DynSystem, ForwardEuler, GridSprings};
+use motes::{DynSystem, ForwardEuler, GridSprings};
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

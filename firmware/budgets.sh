@@ -14,7 +14,7 @@ boards=("m4f thumbv7em-none-eabihf board-mps2-an386 mps2-an386 cortex-m4"
 for b in "${boards[@]}"; do
   set -- $b
   cargo build -q --release --target "$2" --features "$3"
-  elf=target/$2/release/mote-firmware
+  elf=target/$2/release/motes-firmware
   for sec in text rodata data bss; do
     got[flash.$1.$sec]=$("$size" -A "$elf" | awk -v s=".$sec" '$1 == s {print $2}')
   done
@@ -57,7 +57,7 @@ for key in $(printf '%s\n' "${!got[@]}" | sort); do
   printf '%-28s %12s %12s %s\n' "$key" "${got[$key]}" "${limit:--}" "$status"
 done
 for b in m4f m3 m0; do
-  awk -v r="${got[insns.$b.f32]}" -v c="${got[c.$b.f32]}" -v b="$b" 'BEGIN {printf "ratio mote/C f32 %s: %.2f\n", b, r / c}'
+  awk -v r="${got[insns.$b.f32]}" -v c="${got[c.$b.f32]}" -v b="$b" 'BEGIN {printf "ratio motes/C f32 %s: %.2f\n", b, r / c}'
 done
 if [ "${2:-}" = "--write" ]; then for key in $(printf '%s\n' "${!got[@]}" | sort); do echo "$key ${got[$key]}"; done; fi
 exit $fail

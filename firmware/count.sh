@@ -9,7 +9,7 @@ cd "$(dirname "$0")"
 boards=("thumbv7em-none-eabihf mps2-an386 cortex-m4" "thumbv7m-none-eabi lm3s6965evb cortex-m3" "thumbv6m-none-eabi microbit cortex-m0")
 for b in "${boards[@]}"; do
   set -- $b
-  elf=target/$1/release/mote-firmware
+  elf=target/$1/release/motes-firmware
   for pair in "bench_begin bench_end f32" "bench_q_begin bench_q_end q16.16"; do
     set -- $b $pair
     s=0x$(nm "$elf" | awk -v n="$4" '$3 == n {print $1}')

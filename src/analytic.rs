@@ -43,12 +43,12 @@ pub struct OscillatorState {
 /// # Examples
 ///
 /// ```
-/// use mote::{DampedOscillator, Regime};
+/// use motes::{DampedOscillator, Regime};
 /// let osc = DampedOscillator::new(1.0, 1.0, 0.0)?; // x'' = -x
 /// assert_eq!(osc.regime(), Regime::Underdamped);
 /// let s = osc.state_at(1.0, 0.0, core::f64::consts::PI);
 /// assert!((s.position + 1.0).abs() < 1e-15 && s.velocity.abs() < 1e-15);
-/// # Ok::<(), mote::ConfigError>(())
+/// # Ok::<(), motes::ConfigError>(())
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

@@ -12,7 +12,7 @@ use crate::{Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{AnchorSpring, Particle, System};
+/// use motes::{AnchorSpring, Particle, System};
 /// let sys = System::new([Particle::free([2.0_f64], [3.0], 2.0)?], [AnchorSpring::new(0, [0.0], 5.0, 0.0)?])?;
 /// let d = sys.diagnostics()?;
 /// assert_eq!((d.kinetic, d.potential, d.total, d.momentum), (9.0, 10.0, 19.0, [6.0]));

@@ -25,7 +25,7 @@ use crate::{AdvanceError, ConfigError, Force, Particle, Scalar, State, StepError
 /// # Examples
 ///
 /// ```
-/// use mote::{DynSystem, ForwardEuler, Gravity, Particle};
+/// use motes::{DynSystem, ForwardEuler, Gravity, Particle};
 /// let particles = (0..3).map(|i| Particle::free([f64::from(i), 0.0], [0.0; 2], 1.0));
 /// let particles: Result<Vec<_>, _> = particles.collect();
 /// let mut sys = DynSystem::new(&particles?, Gravity::new([0.0, -1.0])?)?;
@@ -130,7 +130,7 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
     /// # Examples
     ///
     /// ```
-    /// use mote::{DynSystem, ForwardEuler, Gravity, Particle};
+    /// use motes::{DynSystem, ForwardEuler, Gravity, Particle};
     /// let mut sys = DynSystem::new(&[Particle::free([0.0_f32], [0.0], 1.0)?], Gravity::new([-1.0])?)?;
     /// sys.reserve::<ForwardEuler>();
     /// sys.step(&mut ForwardEuler, 0.5)?; // allocates nothing
@@ -181,7 +181,7 @@ impl<F: Force<f64, D>, const D: usize> DynSystem<f64, F, D> {
     /// # Examples
     ///
     /// ```
-    /// use mote::{AnchorSpring, DynSystem, ForwardEuler, Particle, Spring};
+    /// use motes::{AnchorSpring, DynSystem, ForwardEuler, Particle, Spring};
     /// // two masses, one anchored, damping only on the anchor: not proportional
     /// let particles = [Particle::free([0.0], [0.0], 1.0)?, Particle::free([1.0], [0.0], 2.0)?];
     /// let forces = ([AnchorSpring::new(0, [0.0], 10.0, 1.0)?], [Spring::new(0, 1, 5.0)?]);

@@ -35,7 +35,7 @@ impl Parameter {
     /// # Examples
     ///
     /// ```
-    /// assert_eq!(mote::Parameter::RestLength.name(), "rest length");
+    /// assert_eq!(motes::Parameter::RestLength.name(), "rest length");
     /// ```
     #[must_use]
     pub const fn name(self) -> &'static str {
@@ -65,7 +65,7 @@ impl fmt::Display for Parameter {
 /// # Examples
 ///
 /// ```
-/// use mote::{ConfigError, Parameter, Particle};
+/// use motes::{ConfigError, Parameter, Particle};
 /// let err = Particle::<f64, 1>::free([0.0], [0.0], -1.0).unwrap_err();
 /// assert_eq!(err, ConfigError::InvalidParameter { parameter: Parameter::Mass, index: None });
 /// assert_eq!(err.to_string(), "mass must be finite and greater than zero");
@@ -147,7 +147,7 @@ impl core::error::Error for ConfigError {}
 /// # Examples
 ///
 /// ```
-/// use mote::{Drag, ForwardEuler, Particle, StepError, System};
+/// use motes::{Drag, ForwardEuler, Particle, StepError, System};
 /// let mut sys = System::new([Particle::free([1.0_f64], [0.0], 1.0)?], Drag::new(0.0)?)?;
 /// assert_eq!(sys.step(&mut ForwardEuler, -0.1), Err(StepError::InvalidTimeStep));
 /// assert_eq!(sys.position(0), Some([1.0]));

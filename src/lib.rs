@@ -1,4 +1,4 @@
-//! # mote
+//! # motes
 //!
 //! Dynamics of particle systems for microcontroller firmware: `#![no_std]`, no heap, no panics,
 //! generic over `f32`, `f64` and fixed-point numbers, with the number of particles fixed at
@@ -10,7 +10,7 @@
 //! gives [`ForwardEuler`].
 //!
 //! ```
-//! use mote::{AnchorSpring, DampedOscillator, ForwardEuler, Particle, System};
+//! use motes::{AnchorSpring, DampedOscillator, ForwardEuler, Particle, System};
 //!
 //! // One particle on the seed's spring f = -k (x - x0) - b v.
 //! let (m, k, b) = (1.0_f64, 4.0, 0.4);

@@ -11,13 +11,13 @@ use crate::{ConfigError, Parameter, Scalar};
 /// # Examples
 ///
 /// ```
-/// use mote::Particle;
+/// use motes::Particle;
 /// let p = Particle::free([0.0_f32, 1.0], [0.0; 2], 0.5)?;
 /// assert!(!p.is_pinned());
 /// let wall = Particle::pinned([0.0_f32, 0.0], [0.0; 2])?;
 /// assert!(wall.is_pinned());
 /// assert!(Particle::free([f32::NAN, 0.0], [0.0; 2], 1.0).is_err());
-/// # Ok::<(), mote::ConfigError>(())
+/// # Ok::<(), motes::ConfigError>(())
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

@@ -27,7 +27,7 @@ use fixed::{FixedI32, FixedI64};
 ///
 /// ```
 /// use fixed::types::I16F16;
-/// use mote::Scalar;
+/// use motes::Scalar;
 ///
 /// fn half<S: Scalar>(x: S) -> Option<S> {
 ///     x.checked_mul(S::from_f64(0.5)?)
@@ -96,7 +96,7 @@ pub trait Scalar:
     /// # Examples
     ///
     /// ```
-    /// use mote::Scalar;
+    /// use motes::Scalar;
     /// let key = [1.0_f32, -3e38, 5e-45].iter().map(|v| v.finiteness_key()).max().unwrap();
     /// assert!(key < f32::NON_FINITE_KEY);
     /// assert_eq!(f32::NAN.finiteness_key(), f32::NON_FINITE_KEY);
@@ -129,7 +129,7 @@ pub trait Scalar:
     ///
     /// ```
     /// use fixed::types::I16F16;
-    /// use mote::Scalar;
+    /// use motes::Scalar;
     /// assert_eq!(Scalar::overflowing_add(1.5_f32, 2.0), (3.5, false));
     /// assert_eq!(Scalar::overflowing_add(I16F16::MAX, I16F16::DELTA).1, true);
     /// ```
@@ -145,7 +145,7 @@ pub trait Scalar:
     ///
     /// ```
     /// use fixed::types::I16F16;
-    /// use mote::Scalar;
+    /// use motes::Scalar;
     /// assert_eq!(Scalar::overflowing_sub(1.5_f64, 2.0), (-0.5, false));
     /// assert_eq!(Scalar::overflowing_sub(I16F16::MIN, I16F16::DELTA).1, true);
     /// ```
@@ -162,7 +162,7 @@ pub trait Scalar:
     ///
     /// ```
     /// use fixed::types::I16F16;
-    /// use mote::Scalar;
+    /// use motes::Scalar;
     /// let q = I16F16::from_bits;
     /// assert_eq!(Scalar::overflowing_mul(q(3), q(1 << 15)), (q(2), false)); // 1.5 ulp -> 2
     /// assert_eq!(Scalar::overflowing_mul(q(300 << 16), q(300 << 16)).1, true);

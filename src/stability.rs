@@ -49,7 +49,7 @@ impl StabilityBounds {
     /// # Examples
     ///
     /// ```
-    /// use mote::{ForwardEuler, StabilityBounds};
+    /// use motes::{ForwardEuler, StabilityBounds};
     /// let b = StabilityBounds::oscillator(1.0, 4.0, 0.4);
     /// assert!((b.stable_dt::<ForwardEuler>() - 0.1).abs() < 1e-8); // b / k, less a stated margin
     /// ```
@@ -85,7 +85,7 @@ impl StabilityBounds {
     /// # Examples
     ///
     /// ```
-    /// use mote::{Rk4, StabilityBounds, SymplecticEuler};
+    /// use motes::{Rk4, StabilityBounds, SymplecticEuler};
     /// let undamped = StabilityBounds::oscillator(1.0, 4.0, 0.0); // w = 2
     /// assert!((undamped.stable_dt::<SymplecticEuler>() - 1.0).abs() < 1e-8); // 2 / w
     /// assert!((undamped.stable_dt::<Rk4>() - 2.0_f64.sqrt()).abs() < 1e-8); // 2 sqrt 2 / w

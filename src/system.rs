@@ -245,7 +245,7 @@ pub(crate) use system_api;
 /// # Examples
 ///
 /// ```
-/// use mote::{AnchorSpring, DampedOscillator, ForwardEuler, Particle, System};
+/// use motes::{AnchorSpring, DampedOscillator, ForwardEuler, Particle, System};
 /// // m x'' = -k x - b x', from x = 1 at rest
 /// let (m, k, b) = (1.0_f64, 4.0, 0.4);
 /// let mut sys = System::new([Particle::free([1.0], [0.0], m)?], [AnchorSpring::new(0, [0.0], k, b)?])?;
@@ -288,7 +288,7 @@ impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize, const K: usize> 
     /// # Examples
     ///
     /// ```
-    /// use mote::{Drag, Particle, Rk4, System};
+    /// use motes::{Drag, Particle, Rk4, System};
     /// let particles = [Particle::free([0.0], [1.0], 1.0)?];
     /// let mut sys: System<f32, _, 1, 1, 5> = System::with_buffers(&particles, Drag::new(0.1)?)?;
     /// sys.step(&mut Rk4, 0.1)?;
@@ -323,10 +323,10 @@ impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize, const K: usize> 
     /// # Examples
     ///
     /// ```
-    /// use mote::{Drag, Particle, System};
+    /// use motes::{Drag, Particle, System};
     /// let sys = System::new([Particle::free([0.0_f32], [1.0], 1.0)?], Drag::new(0.1)?)?.with_scratch::<4>();
     /// assert_eq!(core::mem::size_of_val(&sys), 4 * (2 + 2 + 4) + 4);
-    /// # Ok::<(), mote::ConfigError>(())
+    /// # Ok::<(), motes::ConfigError>(())
     /// ```
     #[must_use]
     pub fn with_scratch<const K2: usize>(self) -> System<S, F, N, D, K2> {

@@ -2,7 +2,7 @@
 // Reference values keep the 20 digits mpmath printed; the table is a plain tuple list.
 #![allow(clippy::excessive_precision, clippy::type_complexity)]
 
-use mote::{ConfigError, DampedOscillator, Parameter, Regime};
+use motes::{ConfigError, DampedOscillator, Parameter, Regime};
 
 /// (m, k, b, x0, v0, t, x(t), v(t)): from `tests/data/gen_oscillator_vectors.py` (mpmath,
 /// 50 digits, characteristic-root formulation).

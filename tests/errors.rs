@@ -4,7 +4,7 @@ mod common;
 
 use common::s;
 use fixed::types::{I8F24, I16F16};
-use mote::{
+use motes::{
     AdvanceError, AnchorSpring, ConfigError, Drag, ForwardEuler, Gravity, Parameter, Particle, Scalar, Spring,
     StepError, System,
 };

@@ -4,7 +4,7 @@ mod common;
 
 use common::{s, to_f64};
 use fixed::types::{I8F24, I16F16};
-use mote::{AnchorSpring, Drag, Force, ForwardEuler, Gravity, Particle, Scalar, Spring, State, System};
+use motes::{AnchorSpring, Drag, Force, ForwardEuler, Gravity, Particle, Scalar, Spring, State, System};
 
 /// Evaluates `force` at a two-particle 2D state, in `S`, returning f64 forces.
 fn eval2<S: Scalar, F: Force<S, 2>>(force: &F, x: [[f64; 2]; 2], v: [[f64; 2]; 2], m: [f64; 2]) -> [[f64; 2]; 2] {

@@ -4,7 +4,7 @@ mod common;
 
 use common::{REGIMES, observed_orders, run_oscillators, s, to_f64};
 use fixed::types::{I8F24, I16F16};
-use mote::{AnchorSpring, DampedOscillator, ForwardEuler, Particle, Scalar, System};
+use motes::{AnchorSpring, DampedOscillator, ForwardEuler, Particle, Scalar, System};
 
 const X0: f64 = 1.0;
 const V0: f64 = 0.5;

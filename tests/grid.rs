@@ -5,7 +5,7 @@ mod common;
 
 use common::{s, to_f64};
 use fixed::types::{I8F24, I16F16};
-use mote::{
+use motes::{
     ConfigError, Derivative, DynSystem, Force, ForwardEuler, GridSprings, Particle, Scalar, Spring, State, StepError,
     SymplecticEuler,
 };
@@ -115,7 +115,7 @@ fn assign_is_accumulate_into_zero<S: Scalar>((): ()) {
             grid.assign(&state, &mut assigned).unwrap();
             assert_eq!(bits(assigned), bits(zeroed.clone()), "{rows}x{cols}+{offset}");
 
-            let gravity = mote::Gravity::new([s(0.5), S::ZERO, s(-1.0)]).unwrap();
+            let gravity = motes::Gravity::new([s(0.5), S::ZERO, s(-1.0)]).unwrap();
             gravity.accumulate(&state, &mut zeroed).unwrap();
             let mut assigned = garbage.clone();
             (grid, gravity).assign(&state, &mut assigned).unwrap();
@@ -161,7 +161,7 @@ fn assign_blocks_is_assign<S: Scalar>((): ()) {
             // Rows of about 2048 particles per block, plus the particles before and after.
             let grid_blocks = (rows * cols).div_ceil((2048 / cols.max(1)).max(1) * cols);
             check(&grid, grid_blocks + usize::from(offset > 0) + 1);
-            let gravity = mote::Gravity::new([S::ZERO; 3]).unwrap();
+            let gravity = motes::Gravity::new([S::ZERO; 3]).unwrap();
             check(&(grid, gravity), 1);
         }
     }
@@ -227,7 +227,7 @@ fn dyn_system_steps_like_system<S: Scalar>((): ()) {
         .collect::<Result<_, _>>()
         .unwrap();
     let array: [Particle<S, 1>; N] = particles.clone().try_into().unwrap();
-    let mut fixed = Box::new(mote::System::new(array, grid).unwrap());
+    let mut fixed = Box::new(motes::System::new(array, grid).unwrap());
     let mut dynamic = DynSystem::new(&particles, grid).unwrap();
     let bits = |p: &[[S; 1]]| -> Vec<u64> { p.iter().map(|c| c[0].to_f64().to_bits()).collect() };
     let dt = s::<S>(0.125);
@@ -462,7 +462,7 @@ mod properties {
 /// short `next_*` buffers.
 #[test]
 fn default_step_into_is_step() {
-    use mote::{Integrator, NextState, Rk4, Workspace};
+    use motes::{Integrator, NextState, Rk4, Workspace};
     let (x, v, m, grid, _) = case::<f64, 3>(7, 5, 2, 17);
     let w: Vec<f64> = m.iter().map(|&m| if m == 0.0 { 0.0 } else { 1.0 / m }).collect();
     let wc: Vec<[f64; 3]> = w.iter().map(|&w| [w; 3]).collect();
@@ -506,7 +506,7 @@ fn blocks_that_skip_particles_are_an_error() {
             &self,
             state: &State<'_, f64, 1>,
             force: &mut [[f64; 1]],
-            visit: &mut mote::BlockVisitor<'_, f64, 1>,
+            visit: &mut motes::BlockVisitor<'_, f64, 1>,
         ) -> Result<(), StepError> {
             self.assign(state, force)?;
             let n = force.len();
@@ -523,7 +523,7 @@ fn blocks_that_skip_particles_are_an_error() {
             &self,
             state: &State<'_, f64, 1>,
             force: &mut [[f64; 1]],
-            visit: &mut mote::BlockVisitor<'_, f64, 1>,
+            visit: &mut motes::BlockVisitor<'_, f64, 1>,
         ) -> Result<(), StepError> {
             self.assign(state, force)?;
             visit(0..2, &force[..2])
@@ -572,7 +572,7 @@ fn fused_euler_is_the_step<S: Scalar>((): ()) {
                     }
                 }
                 let (mut nx, mut nv, mut scratch) = (vec![[S::ONE; 3]; x.len()], vec![[S::ONE; 3]; x.len()], f.clone());
-                let step = mote::EulerStep {
+                let step = motes::EulerStep {
                     inv_mass: &w,
                     dt,
                     symplectic,
@@ -596,7 +596,7 @@ fn fused_euler_is_the_step<S: Scalar>((): ()) {
         let state = State { position: &x, velocity: &v, mass: &m };
         let w = vec![[S::ONE; 3]; x.len()];
         let (mut nx, mut nv, mut f) = (x.clone(), v.clone(), x.clone());
-        let step = mote::EulerStep {
+        let step = motes::EulerStep {
             inv_mass: &w,
             dt: s(1.5),
             symplectic: false,

@@ -5,7 +5,7 @@ mod common;
 
 use common::{REGIMES, observed_orders, s};
 use fixed::types::I16F16;
-use mote::{
+use motes::{
     AnchorSpring, BackwardEuler, DampedOscillator, ForwardEuler, Heun, ImplicitMidpoint, Integrator, Midpoint,
     Particle, Rk4, Scalar, SymplecticEuler, System, VelocityVerlet,
 };
@@ -199,7 +199,7 @@ per_scalar!(failures_leave_the_state_unchanged { f64: f64 => (), f32: f32 => (),
 /// the default caps the same step converges and its result satisfies the implicit equation.
 #[test]
 fn non_convergence_is_an_error() {
-    use mote::{Force, SolverSettings, Spring, State, StepError};
+    use motes::{Force, SolverSettings, Spring, State, StepError};
     // A stiff, strongly nonlinear triangle of springs with rest length, moving fast.
     let particles: [Particle<f64, 2>; 4] = [
         Particle::free([0.0, 0.0], [0.0; 2], 1.0).unwrap(),

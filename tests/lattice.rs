@@ -4,7 +4,7 @@ mod common;
 
 use common::seed_lattice;
 use fixed::types::I16F16;
-use mote::{DynSystem, ForwardEuler, Particle, Scalar, Spring, System};
+use motes::{DynSystem, ForwardEuler, Particle, Scalar, Spring, System};
 
 const N: usize = 41;
 const DX: f64 = 0.025;

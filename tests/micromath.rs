@@ -3,7 +3,7 @@
 
 mod common;
 
-use mote::{ForwardEuler, Particle, Scalar, Spring, System};
+use motes::{ForwardEuler, Particle, Scalar, Spring, System};
 
 /// Largest relative error of micromath's square root over a sweep of 10^5 values spanning
 /// 2^-20 .. 2^20: the bit-halving approximation is exact at even powers of two and worst

@@ -7,7 +7,7 @@ use std::alloc::{GlobalAlloc, Layout, System as Heap};
 use std::cell::Cell;
 
 use fixed::types::I16F16;
-use mote::{
+use motes::{
     AnchorSpring, BackwardEuler, Drag, ForwardEuler, Gravity, Heun, ImplicitMidpoint, Integrator, Midpoint, Particle,
     Rk4, Scalar, Spring, SymplecticEuler, System, VelocityVerlet,
 };
@@ -116,8 +116,8 @@ fn reserved_dyn_systems_allocate_nothing_when_stepping() {
     fn steps<I: Integrator<f32, 3>>(mut integrator: I, reserve: bool) -> (usize, usize) {
         let particles: Vec<Particle<f32, 3>> =
             (0..64).map(|i| Particle::free([i as f32 * 0.1, 0.0, 0.0], [0.0; 3], 1.0).unwrap()).collect();
-        let grid = mote::GridSprings::new(8, 8, 1.0_f32).unwrap().with_damping(0.2).unwrap();
-        let mut sys = mote::DynSystem::new(&particles, grid).unwrap();
+        let grid = motes::GridSprings::new(8, 8, 1.0_f32).unwrap().with_damping(0.2).unwrap();
+        let mut sys = motes::DynSystem::new(&particles, grid).unwrap();
         if reserve {
             sys.reserve::<I>();
         }

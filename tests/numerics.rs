@@ -16,7 +16,7 @@ mod common;
 
 use common::s;
 use fixed::types::{I8F24, I16F16};
-use mote::{
+use motes::{
     AnchorSpring, BackwardEuler, Drag, DynSystem, ForwardEuler, Gravity, Heun, ImplicitMidpoint, Integrator, Midpoint,
     Particle, Rk4, Scalar, Spring, StepError, SymplecticEuler, VelocityVerlet,
 };
@@ -459,7 +459,7 @@ per_scalar!(symplectic_schemes_keep_energy { f32: f32 => (), f64: f64 => (), q16
 #[test]
 fn implicit_midpoint_has_no_accuracy_floor() {
     let (m, k, b) = (1.0, 4.0, 0.4);
-    let exact = mote::DampedOscillator::new(m, k, b).unwrap().state_at(1.0, 0.0, 1.0).position;
+    let exact = motes::DampedOscillator::new(m, k, b).unwrap().state_at(1.0, 0.0, 1.0).position;
     let errors: Vec<f64> = [8, 10, 12, 14]
         .iter()
         .map(|&e| {

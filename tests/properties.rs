@@ -7,7 +7,7 @@ mod common;
 mod harness;
 
 use fixed::types::I16F16;
-use mote::{AnchorSpring, Drag, DynSystem, ForwardEuler, Gravity, Particle, Scalar, Spring, StepError};
+use motes::{AnchorSpring, Drag, DynSystem, ForwardEuler, Gravity, Particle, Scalar, Spring, StepError};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 
@@ -96,7 +96,7 @@ fn bits<S: Scalar>(sys: &DynSystem<S, Forces<S>, 2>) -> Vec<u64> {
 /// One step with integrator number `which` (0..8): the fuzz harness's dispatcher.
 fn step_with<S: Scalar>(sys: &mut DynSystem<S, Forces<S>, 2>, which: usize, dt: S) -> Result<(), StepError> {
     #[allow(clippy::cast_possible_truncation)]
-    harness::step_with(sys, (which % 8) as u8, dt, mote::SolverSettings::default())
+    harness::step_with(sys, (which % 8) as u8, dt, motes::SolverSettings::default())
 }
 
 /// Steps the case: every Ok leaves a finite state, every error leaves the state unchanged to the

@@ -3,7 +3,7 @@
 mod common;
 
 use common::{s, seed_lattice};
-use mote::{
+use motes::{
     AnchorSpring, BackwardEuler, DynSystem, ForwardEuler, Guarded, Heun, Integrator, Midpoint, Particle, Rk4,
     StabilityBounds, StepError, SymplecticEuler, System, VelocityVerlet,
 };
@@ -297,7 +297,7 @@ fn exact_limit(name: &str, w2: f64, beta: f64) -> f64 {
 #[test]
 fn single_damped_modes_are_exact() {
     use fixed::types::I16F16;
-    use mote::{Drag, Scheme, Spring};
+    use motes::{Drag, Scheme, Spring};
     fn each<I: Integrator<f64, 1> + Integrator<I16F16, 1> + Scheme>() {
         let drag = System::new([Particle::free([0.0], [1.0], 1.0).unwrap()], Drag::new(0.5).unwrap()).unwrap();
         let anchor = oscillator(2.0, 50.0, 1.0);
@@ -358,7 +358,7 @@ fn advice_as_a_scalar_rounds_down() {
         (fine.stable_dt::<ForwardEuler>().unwrap(), fine.stable_dt_as_scalar::<ForwardEuler>().unwrap().unwrap());
     assert!(limit <= 0.1 && limit > 0.1 * (1.0 - 1e-8), "{limit}"); // b / k, less the stated margin
     assert!(dt <= limit && dt > limit * (1.0 - 1e-15), "{dt}");
-    let big = System::new([Particle::free([0.0_f32], [1.0], 1.0).unwrap()], mote::Drag::new(1e-30).unwrap()).unwrap();
+    let big = System::new([Particle::free([0.0_f32], [1.0], 1.0).unwrap()], motes::Drag::new(1e-30).unwrap()).unwrap();
     let (limit, dt) =
         (big.stable_dt::<ForwardEuler>().unwrap(), big.stable_dt_as_scalar::<ForwardEuler>().unwrap().unwrap());
     assert!(
@@ -370,7 +370,7 @@ fn advice_as_a_scalar_rounds_down() {
 }
 
 /// The forces of a linear network.
-type LinearForces = (Vec<mote::Spring<f64>>, Vec<AnchorSpring<f64, 1>>, mote::Drag<f64>);
+type LinearForces = (Vec<motes::Spring<f64>>, Vec<AnchorSpring<f64, 1>>, motes::Drag<f64>);
 
 /// One network of `tests/data/stability_limits.txt` and its true limits by scheme.
 struct LinearNetwork {
@@ -403,7 +403,7 @@ fn linear_networks() -> Vec<LinearNetwork> {
                 Particle::free([f(0)], [f(1)], f(2)).unwrap()
             }),
             "spring" => springs.push(
-                mote::Spring::new(nums[0].parse().unwrap(), nums[1].parse().unwrap(), f(2))
+                motes::Spring::new(nums[0].parse().unwrap(), nums[1].parse().unwrap(), f(2))
                     .unwrap()
                     .with_damping(f(3))
                     .unwrap(),
@@ -411,7 +411,7 @@ fn linear_networks() -> Vec<LinearNetwork> {
             "anchor" => anchors.push(AnchorSpring::new(nums[0].parse().unwrap(), [f(1)], f(2), f(3)).unwrap()),
             "drag" => {
                 let forces =
-                    (std::mem::take(&mut springs), std::mem::take(&mut anchors), mote::Drag::new(f(0)).unwrap());
+                    (std::mem::take(&mut springs), std::mem::take(&mut anchors), motes::Drag::new(f(0)).unwrap());
                 let system = DynSystem::new(&std::mem::take(&mut particles), forces).unwrap();
                 out.push(LinearNetwork { limits: std::mem::take(&mut limits), system });
             }

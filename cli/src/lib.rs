@@ -1,4 +1,4 @@
-//! The `mote` host tool as a library: scenario parsing, running, outputs. The binary is a thin
+//! The `motes` host tool as a library: scenario parsing, running, outputs. The binary is a thin
 //! command-line front end; the fuzz targets and tests call these modules directly.
 
 pub mod lattice;

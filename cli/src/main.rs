@@ -1,4 +1,4 @@
-//! `mote`: run particle-system scenarios on the host through the firmware's kernels.
+//! `motes`: run particle-system scenarios on the host through the firmware's kernels.
 
 use std::fs::File;
 use std::io::{BufWriter, IsTerminal, Write};
@@ -7,13 +7,13 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand};
-use mote_cli::output;
-use mote_cli::run::{self, Options, Outcome};
-use mote_cli::scenario::{self, EXPLICIT, ScalarKind, Scenario, ScenarioError};
+use motes_cli::output;
+use motes_cli::run::{self, Options, Outcome};
+use motes_cli::scenario::{self, EXPLICIT, ScalarKind, Scenario, ScenarioError};
 
-/// Run particle-system scenario files through the mote library.
+/// Run particle-system scenario files through the motes library.
 #[derive(Parser)]
-#[command(name = "mote", version, about)]
+#[command(name = "motes", version, about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use mote::DampedOscillator;
+use motes::DampedOscillator;
 
 use crate::run::{Frame, Outcome};
 use crate::scenario::Scenario;

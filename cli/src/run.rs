@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::io::Write;
 
 use fixed::types::{I8F24, I16F16};
-use mote::{
+use motes::{
     AnchorSpring, BackwardEuler, ConfigError, Drag, DynSystem, ForwardEuler, Gravity, Heun, ImplicitMidpoint,
     Integrator, Midpoint, Particle, Rk4, Scalar, Spring, StepError, SymplecticEuler, VelocityVerlet,
 };
@@ -414,7 +414,7 @@ macro_rules! dispatch {
 use dispatch;
 
 /// Systems with at most this many unknowns (position and velocity components of the free
-/// particles) get the exact limit ([`mote::DynSystem::stable_dt_exact`]: dense matrices of this
+/// particles) get the exact limit ([`motes::DynSystem::stable_dt_exact`]: dense matrices of this
 /// side, 48 products each per bisection point); larger ones the advisor's conservative bound.
 pub const EXACT_UNKNOWNS: usize = 600;
 
@@ -444,7 +444,7 @@ pub fn advise(scenario: &Scenario) -> Result<Limits, ScenarioError> {
     fn go<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Limits, ScenarioError> {
         let (sys, _) = build::<S, D>(scenario)?;
         let unknowns = 2 * D * (0..sys.len()).filter(|&i| !sys.is_pinned(i)).count();
-        let failed = |e: mote::StepError| config("scenario", e.to_string());
+        let failed = |e: motes::StepError| config("scenario", e.to_string());
         if unknowns <= EXACT_UNKNOWNS {
             let (wide, _) = build::<f64, D>(scenario)?;
             let limits = vec![

@@ -1,4 +1,4 @@
-//! End-to-end tests of the `mote` binary: every command, every shipped scenario, every error path.
+//! End-to-end tests of the `motes` binary: every command, every shipped scenario, every error path.
 
 use std::path::{Path, PathBuf};
 
@@ -6,8 +6,8 @@ use assert_cmd::Command;
 use fixed::types::I16F16;
 use predicates::prelude::*;
 
-fn mote() -> Command {
-    Command::cargo_bin("mote").unwrap()
+fn motes() -> Command {
+    Command::cargo_bin("motes").unwrap()
 }
 
 fn scenarios() -> PathBuf {
@@ -42,7 +42,7 @@ fn every_shipped_scenario_runs() {
     names.sort();
     assert!(names.len() >= 9, "{names:?}");
     for name in &names {
-        mote().args(["run", "--quiet", "--out"]).arg(dir.path()).arg(scenario(name)).assert().success();
+        motes().args(["run", "--quiet", "--out"]).arg(dir.path()).arg(scenario(name)).assert().success();
         let text = std::fs::read_to_string(scenario(name)).unwrap();
         let dims = if text.contains("dimensions = 1") {
             1
@@ -69,7 +69,7 @@ fn every_shipped_scenario_runs() {
 fn the_pinch_demo_matches_the_seed_setup() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("pinch.csv");
-    mote()
+    motes()
         .args(["run", "--quiet", "--csv"])
         .arg(&csv)
         .arg(scenario("lattice-mesh-elasticity-test2"))
@@ -101,7 +101,7 @@ fn csv_numbers_round_trip() {
         ("q16.16", Box::new(|s: &str| s.parse::<I16F16>().unwrap().to_string() == s)),
     ] {
         let csv = dir.path().join(format!("{scalar}.csv"));
-        mote()
+        motes()
             .args(["run", "--quiet", "--csv"])
             .arg(&csv)
             .arg(&path)
@@ -126,16 +126,16 @@ fn csv_numbers_round_trip() {
 fn csv_to_stdout_and_selected_outputs_only() {
     let dir = tempfile::tempdir().unwrap();
     let path = write(dir.path(), "osc.toml", OSC);
-    let out = mote().args(["run", "--quiet", "--csv", "-"]).arg(&path).current_dir(dir.path()).output().unwrap();
+    let out = motes().args(["run", "--quiet", "--csv", "-"]).arg(&path).current_dir(dir.path()).output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     assert_eq!(text.lines().count(), 102);
     assert!(text.starts_with("frame,time,particle,x,vx\n0,0,0,1,0\n"));
     assert!(!dir.path().join("out").exists(), "explicit outputs only");
     let usd = dir.path().join("only.usda");
-    mote().args(["run", "--quiet", "--usd"]).arg(&usd).arg(&path).current_dir(dir.path()).assert().success();
+    motes().args(["run", "--quiet", "--usd"]).arg(&usd).arg(&path).current_dir(dir.path()).assert().success();
     assert!(usd.exists() && !dir.path().join("out").exists());
-    mote()
+    motes()
         .args(["run", "--no-output"])
         .arg(&path)
         .current_dir(dir.path())
@@ -150,7 +150,7 @@ fn set_overrides_fields() {
     let dir = tempfile::tempdir().unwrap();
     let path = write(dir.path(), "osc.toml", OSC);
     let csv = dir.path().join("o.csv");
-    mote()
+    motes()
         .args(["run", "--quiet", "--csv"])
         .arg(&csv)
         .arg(&path)
@@ -166,13 +166,13 @@ fn set_overrides_fields() {
 
 #[test]
 fn check_advise_compare() {
-    mote()
+    motes()
         .arg("check")
         .arg(scenario("lattice-mesh-elasticity-test2"))
         .assert()
         .success()
         .stdout(predicate::str::contains("ok (1681 particles, 3D, f32, forward-euler, dt 0.01, 4000 steps)"));
-    mote()
+    motes()
         .arg("advise")
         .arg(scenario("oscillator-underdamped"))
         .assert()
@@ -181,7 +181,7 @@ fn check_advise_compare() {
         .stdout(predicate::str::contains("rk4"));
     // drag (0.01 on 0.1 kg masses) no longer makes the advice collapse: the chain's own dt is
     // inside for its integrator
-    mote()
+    motes()
         .arg("advise")
         .arg(scenario("hanging-chain"))
         .assert()
@@ -196,21 +196,21 @@ fn check_advise_compare() {
         "[simulation]\nscalar = \"q16.16\"\ndimensions = 1\nintegrator = \"rk4\"\ndt = 0.5\nsteps = 10\n\n\
          [[particle]]\nposition = [0.0]\nvelocity = [1.0]\nmass = 1.0\n\n[drag]\ncoefficient = 0.5\n",
     );
-    mote()
+    motes()
         .arg("advise")
         .arg(&drag)
         .assert()
         .success()
         .stdout(predicate::str::is_match(r"forward-euler +4\.000000e0  dt inside").unwrap())
         .stdout(predicate::str::is_match(r"rk4 +5\.570[0-9]+e0  dt inside").unwrap());
-    mote()
+    motes()
         .arg("advise")
         .arg(&path)
         .args(["--set", "simulation.dt=0.2"])
         .assert()
         .success()
         .stdout(predicate::str::is_match(r"forward-euler +1\.000000e-1  dt OUTSIDE").unwrap());
-    mote()
+    motes()
         .arg("compare")
         .arg(scenario("oscillator-underdamped"))
         .assert()
@@ -219,7 +219,7 @@ fn check_advise_compare() {
         .stdout(predicate::str::is_match(r"f32 +[0-9.]+e-[5-9] +1001  finite and in range").unwrap())
         .stdout(predicate::str::is_match(r"q16\.16 +[0-9.]+e-[2-4] +1001  finite and in range").unwrap());
     // compare reports a format that overflows
-    mote()
+    motes()
         .arg("compare")
         .arg(&path)
         .args(["--set", "particle.0.position=[30000.0]"])
@@ -233,14 +233,14 @@ fn check_advise_compare() {
 fn overrides_keep_original_line_numbers() {
     let dir = tempfile::tempdir().unwrap();
     let path = write(dir.path(), "osc.toml", &OSC.replace("mass = 1.0", "mass = -1.0"));
-    mote()
+    motes()
         .arg("check")
         .arg(&path)
         .args(["--set", "simulation.output_every=2"]) // a new key: shifts lines in the edited text
         .assert()
         .code(2)
         .stderr(predicate::str::contains("line 10: particle[0].mass: must be greater than zero"));
-    mote()
+    motes()
         .arg("check")
         .arg(&path)
         .args(["--set", "particle.0.mass=-2.0"])
@@ -311,7 +311,7 @@ fn bad_scenarios_exit_2_naming_field_and_line() {
         let path = write(dir.path(), "bad.toml", &OSC.replacen(from, to, 1));
         for command in ["check", "run"] {
             let out_dir = dir.path().join("out");
-            mote()
+            motes()
                 .arg(command)
                 .arg(&path)
                 .args(if command == "run" { vec!["--out".to_owned(), out_dir.display().to_string()] } else { vec![] })
@@ -324,7 +324,7 @@ fn bad_scenarios_exit_2_naming_field_and_line() {
     // values the scalar cannot hold, and bad --set keys and files
     let path = write(dir.path(), "osc.toml", OSC);
     let fail = |args: &[&str], message: &str| {
-        mote().args(args).arg(&path).assert().code(2).stderr(predicate::str::contains(message));
+        motes().args(args).arg(&path).assert().code(2).stderr(predicate::str::contains(message));
     };
     fail(
         &["check", "--set", "particle.0.position=[40000.0]", "--set", "simulation.scalar=\"q16.16\""],
@@ -335,27 +335,27 @@ fn bad_scenarios_exit_2_naming_field_and_line() {
     fail(&["check", "--set", "simulation.dt"], "expected KEY=VALUE");
     fail(&["check", "--set", "particle.9.mass=1"], "index 9 out of range");
     fail(&["check", "--set", "simulation.dt=@"], "VALUE is not a TOML value");
-    mote().args(["check", "/nonexistent.toml"]).assert().code(2).stderr(predicate::str::contains("cannot read"));
-    mote().args(["frobnicate"]).assert().code(2);
-    mote().assert().code(2);
+    motes().args(["check", "/nonexistent.toml"]).assert().code(2).stderr(predicate::str::contains("cannot read"));
+    motes().args(["frobnicate"]).assert().code(2);
+    motes().assert().code(2);
     // lattice errors
     let lattice = std::fs::read_to_string(scenario("lattice-mesh-elasticity-test4")).unwrap();
     let path = write(dir.path(), "l.toml", &lattice.replace("faces = \"triangles\"", "faces = \"hexagons\""));
-    mote()
+    motes()
         .arg("check")
         .arg(&path)
         .assert()
         .code(2)
         .stderr(predicate::str::contains("lattice.faces: unknown value \"hexagons\""));
     let path = write(dir.path(), "l.toml", &lattice.replace("faces = \"triangles\"", "motion = \"bend\""));
-    mote()
+    motes()
         .arg("check")
         .arg(&path)
         .assert()
         .code(2)
         .stderr(predicate::str::contains("lattice.motion: the bend needs simulation.dimensions = 3"));
     let path = write(dir.path(), "l.toml", &lattice.replace("cells = [40, 40]", "cells = [40, 0]"));
-    mote()
+    motes()
         .arg("check")
         .arg(&path)
         .assert()
@@ -371,7 +371,7 @@ fn failures_exit_3_and_keep_good_frames() {
     let path = write(dir.path(), "osc.toml", OSC);
     let csv = dir.path().join("d.csv");
     let usd = dir.path().join("d.usda");
-    mote()
+    motes()
         .args(["run", "--quiet", "--csv"])
         .arg(&csv)
         .arg("--usd")
@@ -390,7 +390,7 @@ fn failures_exit_3_and_keep_good_frames() {
     assert!(rows.len() > 2 && rows.len() < 1001, "{}", rows.len());
     assert!(rows.iter().flatten().skip(3).all(|v| v.parse::<f64>().unwrap().is_finite()));
     assert!(std::fs::read_to_string(&usd).unwrap().contains(&format!("endTimeCode = {}", rows.len() - 1)));
-    mote()
+    motes()
         .args(["run", "--quiet", "--no-output"])
         .arg(&path)
         .args([
@@ -407,11 +407,11 @@ fn failures_exit_3_and_keep_good_frames() {
 }
 
 /// The .usda files open in the real USD library (usd-core), when CI provides it through
-/// MOTE_PYTHON (a Python with `pxr`).
+/// MOTES_PYTHON (a Python with `pxr`).
 #[test]
 fn usd_opens_in_pxr() {
-    let Ok(python) = std::env::var("MOTE_PYTHON") else {
-        eprintln!("MOTE_PYTHON not set: skipping the usd-core check (CI sets it)");
+    let Ok(python) = std::env::var("MOTES_PYTHON") else {
+        eprintln!("MOTES_PYTHON not set: skipping the usd-core check (CI sets it)");
         return;
     };
     let dir = tempfile::tempdir().unwrap();
@@ -424,7 +424,7 @@ fn usd_opens_in_pxr() {
     ];
     for (name, prim, points, frames, faces) in cases {
         let usd = dir.path().join(format!("{name}.usda"));
-        mote().args(["run", "--quiet", "--usd"]).arg(&usd).arg(scenario(name)).assert().success();
+        motes().args(["run", "--quiet", "--usd"]).arg(&usd).arg(scenario(name)).assert().success();
         let mut cmd = std::process::Command::new(&python);
         cmd.arg(&script).arg(&usd).arg(prim).arg(points.to_string()).arg(frames.to_string());
         if let Some(f) = faces {
@@ -441,7 +441,7 @@ fn usd_opens_in_pxr() {
 fn the_bend_ends_on_a_half_cylinder() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("bend.csv");
-    mote().args(["run", "--quiet", "--csv"]).arg(&csv).arg(scenario("lattice-mesh")).assert().success();
+    motes().args(["run", "--quiet", "--csv"]).arg(&csv).arg(scenario("lattice-mesh")).assert().success();
     let rows = csv_rows(&csv);
     let last = &rows[50 * 1681..];
     let radius = 40.0 * 0.025 / std::f64::consts::PI;

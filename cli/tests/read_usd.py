@@ -1,4 +1,4 @@
-"""Opens a .usda written by `mote run` with the real USD library (usd-core) and checks it.
+"""Opens a .usda written by `motes run` with the real USD library (usd-core) and checks it.
 
 Usage: python read_usd.py FILE.usda PRIM_TYPE N_POINTS N_FRAMES [N_FACES]
 Prints the first and last frame's first point; exits non-zero on any mismatch.

@@ -1,5 +1,5 @@
 /* Hand-written C reference of the firmware's 8 x 8 lattice Forward Euler sub-step, for the
- * instruction-count comparison: the same physics as mote's (spring list of zero-rest-length
+ * instruction-count comparison: the same physics as motes' (spring list of zero-rest-length
  * springs with stiffness k and relative damping b, forces from the state before the step,
  * x += dt v, v += dt / m f, pinned boundary with inverse mass 0), f32, array of structs.
  * Bare metal: vector table, reset handler, semihosting exit; no libc. */

@@ -1,4 +1,4 @@
-//! mote on an emulated Cortex-M board: runs the shared scenarios, prints their digests over
+//! motes on an emulated Cortex-M board: runs the shared scenarios, prints their digests over
 //! semihosting, measures the stack high-water mark of a lattice step, brackets a timed lattice
 //! loop with marker functions for the instruction-count plugin, and exits non-zero if anything
 //! failed.
@@ -15,7 +15,7 @@ use core::panic::PanicInfo;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use fixed::types::I16F16;
-use mote::{ForwardEuler, System};
+use motes::{ForwardEuler, System};
 
 #[panic_handler]
 fn panic(info: &PanicInfo) -> ! {
@@ -137,7 +137,7 @@ fn budgets_q16() -> bool {
 #[entry]
 fn main() -> ! {
     #[cfg(feature = "defmt")]
-    defmt::info!("mote firmware: {=str}", "start");
+    defmt::info!("motes firmware: {=str}", "start");
     let mut ok = true;
     scenarios::all(&mut |name, result| match result {
         Ok(d) => hprintln!("digest {} {:08x}", name, d),

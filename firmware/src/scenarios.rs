@@ -1,11 +1,11 @@
 //! The scenarios the firmware runs on every board and the host test runs on the PC: a damped
 //! oscillator and an 8 x 8 lattice (zero-rest-length springs, pinned boundary, lifted centre),
 //! in f32 and Q16.16, with Forward Euler and a higher-order integrator. Each reports an FNV-1a
-//! digest of the raw bits of its final state. Pure `no_std` code over `mote`; included by the
+//! digest of the raw bits of its final state. Pure `no_std` code over `motes`; included by the
 //! host test with `#[path]`.
 
 use fixed::types::I16F16;
-use mote::{AnchorSpring, ForwardEuler, Integrator, Midpoint, Particle, Rk4, Scalar, Spring, StepError, System};
+use motes::{AnchorSpring, ForwardEuler, Integrator, Midpoint, Particle, Rk4, Scalar, Spring, StepError, System};
 
 /// Sub-steps per scenario.
 pub const STEPS: usize = 200;
@@ -129,7 +129,7 @@ pub fn all(report: &mut dyn FnMut(&str, Result<u32, StepError>)) {
     report("oscillator-f32-rk4", oscillator::<f32, _>(Rk4));
     report("oscillator-q16.16-forward-euler", oscillator::<I16F16, _>(ForwardEuler));
     report("oscillator-q16.16-rk4", oscillator::<I16F16, _>(Rk4));
-    report("oscillator-f32-backward-euler", oscillator::<f32, _>(mote::BackwardEuler::default()));
+    report("oscillator-f32-backward-euler", oscillator::<f32, _>(motes::BackwardEuler::default()));
     report("lattice-f32-forward-euler", lattice_run::<f32, _, 1>(ForwardEuler));
     report("lattice-f32-midpoint", lattice_run::<f32, _, 3>(Midpoint));
     report("lattice-q16.16-forward-euler", lattice_run::<I16F16, _, 1>(ForwardEuler));

@@ -1,7 +1,7 @@
 #![no_main]
 //! Arbitrary f32 systems: no panic, typed errors with the state unchanged, finite after Ok.
 use libfuzzer_sys::fuzz_target;
-use mote_fuzz::{
+use motes_fuzz::{
     by_dimension,
     step::{run, steps},
 };

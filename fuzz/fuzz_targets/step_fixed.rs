@@ -3,7 +3,7 @@
 //! unchanged on error.
 use fixed::types::{I8F24, I16F16};
 use libfuzzer_sys::fuzz_target;
-use mote_fuzz::{
+use motes_fuzz::{
     by_dimension,
     step::{run, steps},
 };

@@ -4,7 +4,7 @@
 //! bare grid, the fused Euler step and its fallback to the blocked path).
 use fixed::types::I16F16;
 use libfuzzer_sys::fuzz_target;
-use mote_fuzz::{
+use motes_fuzz::{
     by_dimension,
     step::{grid_steps, run},
 };

@@ -1,9 +1,9 @@
 //! Fuzz harness for the host tool's scenario parser and validator: arbitrary bytes and
-//! structured TOML. Shared with the stable regression tests of `mote-cli`.
+//! structured TOML. Shared with the stable regression tests of `motes-cli`.
 
 use arbitrary::{Result, Unstructured};
-use mote_cli::run::{self, Options};
-use mote_cli::scenario::{self, ScenarioError};
+use motes_cli::run::{self, Options};
+use motes_cli::scenario::{self, ScenarioError};
 
 /// Every rejection must name a field or a line.
 fn named(e: &ScenarioError) {
@@ -33,7 +33,7 @@ pub fn check_text(text: &str, overrides: &[String]) {
                     match run::run(&s, s.scalar, Options { csv: None, keep_frames: true, progress: &mut progress }) {
                         Err(e) => named(&e),
                         Ok(outcome) => {
-                            let _ = mote_cli::output::usda(&s, &outcome);
+                            let _ = motes_cli::output::usda(&s, &outcome);
                         }
                     }
                     let _ = run::advise(&s);

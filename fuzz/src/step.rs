@@ -3,7 +3,7 @@
 //! tests in `tests/fuzz_regressions.rs` (included there with `#[path]`).
 
 use arbitrary::{Result, Unstructured};
-use mote::{
+use motes::{
     AnchorSpring, BackwardEuler, Drag, DynSystem, Force, ForwardEuler, Gravity, GridSprings, Heun, ImplicitMidpoint,
     Midpoint, Particle, Rk4, Scalar, SolverSettings, Spring, StepError, SymplecticEuler, VelocityVerlet,
 };
@@ -134,7 +134,7 @@ pub fn grid_steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result
     if u.arbitrary()? {
         let mut sys = match DynSystem::new(&particles, grid.with_offset(offset)) {
             Ok(sys) => sys,
-            Err(e @ mote::ConfigError::ParticleOutOfRange { .. }) => panic!("the grid fits the particles: {e}"),
+            Err(e @ motes::ConfigError::ParticleOutOfRange { .. }) => panic!("the grid fits the particles: {e}"),
             Err(_) => return Ok(()),
         };
         return drive(u, &mut sys);
@@ -143,7 +143,7 @@ pub fn grid_steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result
     let drag = Drag::new(value(u)?).unwrap_or(Drag::new(S::ZERO).expect("zero drag is valid"));
     let mut sys: GridSys<S, D> = match DynSystem::new(&particles, (grid.with_offset(offset), gravity, drag)) {
         Ok(sys) => sys,
-        Err(e @ mote::ConfigError::ParticleOutOfRange { .. }) => panic!("the grid fits the particles: {e}"),
+        Err(e @ motes::ConfigError::ParticleOutOfRange { .. }) => panic!("the grid fits the particles: {e}"),
         Err(_) => return Ok(()), // e.g. a mass whose inverse does not fit: a typed error
     };
     drive(u, &mut sys)

@@ -14,7 +14,7 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{AnchorSpring, ForwardEuler, Particle, System};
+/// use motes::{AnchorSpring, ForwardEuler, Particle, System};
 /// let anchors = [AnchorSpring::new(0, [0.0_f64], 4.0, 0.4)?];
 /// let mut sys = System::new([Particle::free([1.0], [0.0], 1.0)?], anchors)?;
 /// sys.step(&mut ForwardEuler, 0.01)?;

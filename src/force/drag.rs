@@ -9,7 +9,7 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{Drag, ForwardEuler, Particle, System};
+/// use motes::{Drag, ForwardEuler, Particle, System};
 /// let mut sys = System::new([Particle::free([0.0_f32], [2.0], 1.0)?], Drag::new(0.5)?)?;
 /// sys.step(&mut ForwardEuler, 0.1)?;
 /// assert_eq!(sys.velocity(0), Some([2.0 - 0.1 * 0.5 * 2.0]));

@@ -9,7 +9,7 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{ForwardEuler, Gravity, Particle, System};
+/// use motes::{ForwardEuler, Gravity, Particle, System};
 /// let mut sys = System::new([Particle::free([0.0, 10.0_f64], [0.0; 2], 2.0)?], Gravity::new([0.0, -10.0])?)?;
 /// sys.step(&mut ForwardEuler, 0.5)?;
 /// assert_eq!(sys.velocity(0), Some([0.0, -5.0]));

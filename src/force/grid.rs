@@ -37,7 +37,7 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{ForwardEuler, GridSprings, Particle, System};
+/// use motes::{ForwardEuler, GridSprings, Particle, System};
 /// // A 1 x 3 chain: the middle node is pulled by both neighbours.
 /// let grid = GridSprings::new(1, 3, 2.0_f64)?.with_damping(0.5)?;
 /// let particles = [
@@ -90,9 +90,9 @@ impl<S: Scalar> GridSprings<S> {
     /// # Examples
     ///
     /// ```
-    /// let grid = mote::GridSprings::new(2, 2, 1.0_f32)?.with_offset(5);
+    /// let grid = motes::GridSprings::new(2, 2, 1.0_f32)?.with_offset(5);
     /// assert_eq!(grid.node(1, 0), Some(7));
-    /// # Ok::<(), mote::ConfigError>(())
+    /// # Ok::<(), motes::ConfigError>(())
     /// ```
     #[must_use]
     pub const fn with_offset(mut self, offset: usize) -> Self {

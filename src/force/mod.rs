@@ -7,7 +7,7 @@
 //! # Writing your own force
 //!
 //! ```
-//! use mote::{ConfigError, Force, ForwardEuler, Particle, Scalar, State, StepError, System};
+//! use motes::{ConfigError, Force, ForwardEuler, Particle, Scalar, State, StepError, System};
 //!
 //! /// A constant push along the first axis on particle 0 (a thruster).
 //! struct Thrust(f64);
@@ -89,7 +89,7 @@ pub enum Derivative {
 /// Combine built-in forces with a tuple:
 ///
 /// ```
-/// use mote::{AnchorSpring, Drag, Force, Gravity, Particle, State};
+/// use motes::{AnchorSpring, Drag, Force, Gravity, Particle, State};
 /// let springs = [AnchorSpring::new(0, [0.0, 0.0], 4.0, 0.0)?];
 /// let forces = (springs, Gravity::new([0.0, -9.81])?, Drag::new(0.5)?);
 /// let (x, v, m) = ([[1.0, 0.0]], [[2.0, 0.0]], [1.0]);
@@ -132,7 +132,7 @@ pub trait Force<S: Scalar, const D: usize> {
     /// # Examples
     ///
     /// ```
-    /// use mote::{Force, Gravity, State};
+    /// use motes::{Force, Gravity, State};
     /// let (x, v, m) = ([[0.0_f32, 0.0]], [[0.0, 0.0]], [2.0]);
     /// let mut f = [[5.0, 5.0]]; // stale values are overwritten
     /// Gravity::new([0.0, -9.75])?.assign(&State { position: &x, velocity: &v, mass: &m }, &mut f)?;
@@ -162,7 +162,7 @@ pub trait Force<S: Scalar, const D: usize> {
     /// # Examples
     ///
     /// ```
-    /// use mote::{Force, Gravity, State};
+    /// use motes::{Force, Gravity, State};
     /// let (x, v, m) = ([[0.0_f32]; 3], [[0.0]; 3], [1.0, 2.0, 0.0]);
     /// let mut f = [[0.0]; 3];
     /// let mut seen = Vec::new();
@@ -194,7 +194,7 @@ pub trait Force<S: Scalar, const D: usize> {
     /// # Examples
     ///
     /// ```
-    /// use mote::{EulerStep, Force, Gravity, GridSprings, State};
+    /// use motes::{EulerStep, Force, Gravity, GridSprings, State};
     /// let (x, v, m) = ([[0.0_f32], [1.0], [3.0]], [[0.0]; 3], [1.0; 3]);
     /// let state = State { position: &x, velocity: &v, mass: &m };
     /// let (mut nx, mut nv, mut f) = ([[0.0]; 3], [[0.0]; 3], [[0.0]; 3]);
@@ -292,11 +292,11 @@ pub trait Force<S: Scalar, const D: usize> {
 /// # Examples
 ///
 /// ```
-/// use mote::{AnchorSpring, Drag, DampingProfile, Force};
+/// use motes::{AnchorSpring, Drag, DampingProfile, Force};
 /// let forces = ([AnchorSpring::new(0, [0.0_f64], 4.0, 0.4)?, AnchorSpring::new(0, [0.0], 1.0, 0.5)?], Drag::new(0.1)?);
 /// let p = Force::<f64, 1>::damping_profile(&forces).unwrap();
 /// assert_eq!(p, DampingProfile { min_ratio: 0.1, max_ratio: 0.5, unpaired: true });
-/// # Ok::<(), mote::ConfigError>(())
+/// # Ok::<(), motes::ConfigError>(())
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -379,7 +379,7 @@ pub struct EulerStep<'a, S, const D: usize> {
 /// # Examples
 ///
 /// ```
-/// use mote::{BlockVisitor, StepError};
+/// use motes::{BlockVisitor, StepError};
 /// let mut total = 0.0;
 /// let visit: &mut BlockVisitor<'_, f32, 1> = &mut |_range, forces| {
 ///     total += forces.iter().map(|f| f[0]).sum::<f32>();

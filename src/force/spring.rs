@@ -29,7 +29,7 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{Spring, ForwardEuler, Particle, System};
+/// use motes::{Spring, ForwardEuler, Particle, System};
 /// let spring = Spring::new(0, 1, 2.0_f64)?.with_rest_length(1.0)?;
 /// let particles = [Particle::free([0.0], [0.0], 1.0)?, Particle::free([3.0], [0.0], 1.0)?];
 /// let mut sys = System::new(particles, [spring])?;

@@ -22,7 +22,7 @@ use crate::{EulerStep, Force, Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{AnchorSpring, ForwardEuler, Particle, System};
+/// use motes::{AnchorSpring, ForwardEuler, Particle, System};
 /// let (k, m, dt) = (4.0_f64, 2.0, 0.1);
 /// let mut sys = System::new([Particle::free([1.0], [0.5], m)?], [AnchorSpring::new(0, [0.0], k, 0.0)?])?;
 /// sys.step(&mut ForwardEuler, dt)?;

@@ -10,7 +10,7 @@ use crate::{Force, Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{AnchorSpring, ForwardEuler, Guarded, Particle, StepError, System};
+/// use motes::{AnchorSpring, ForwardEuler, Guarded, Particle, StepError, System};
 /// let mut sys = System::new([Particle::free([1.0_f64], [0.0], 1.0)?], [AnchorSpring::new(0, [0.0], 4.0, 0.4)?])?;
 /// let limit = sys.stable_dt::<ForwardEuler>()?; // b / k = 0.1
 /// let mut guarded = Guarded::new(ForwardEuler, 0.99 * limit);

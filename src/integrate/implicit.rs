@@ -48,7 +48,7 @@ use crate::{Force, Scalar, State, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::SolverSettings;
+/// use motes::SolverSettings;
 /// let s = SolverSettings::<f64>::default();
 /// assert_eq!((s.newton_iterations, s.cg_iterations), (100, 200));
 /// assert!(s.tolerance < 1e-9);
@@ -501,7 +501,7 @@ fn dot_all<S: Scalar, const D: usize>(a: &[[S; D]], b: &[[S; D]]) -> Result<S, S
 /// # Examples
 ///
 /// ```
-/// use mote::{AnchorSpring, BackwardEuler, Particle, System};
+/// use motes::{AnchorSpring, BackwardEuler, Particle, System};
 /// // stiff: k = 1e4, dt = 0.1 is 500 times Forward Euler's limit b / k = 2e-4 ... and stable
 /// let mut sys = System::new([Particle::free([1.0_f64], [0.0], 1.0)?], [AnchorSpring::new(0, [0.0], 1e4, 2.0)?])?
 ///     .with_scratch::<6>();
@@ -576,7 +576,7 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for BackwardEuler<S> {
 /// # Examples
 ///
 /// ```
-/// use mote::{AnchorSpring, ImplicitMidpoint, Particle, System};
+/// use motes::{AnchorSpring, ImplicitMidpoint, Particle, System};
 /// let mut sys = System::new([Particle::free([1.0_f64], [0.0], 1.0)?], [AnchorSpring::new(0, [0.0], 1.0, 0.0)?])?
 ///     .with_scratch::<6>();
 /// let mut im = ImplicitMidpoint::default();

@@ -21,7 +21,7 @@ use crate::{Force, Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{Gravity, Midpoint, Particle, System};
+/// use motes::{Gravity, Midpoint, Particle, System};
 /// let mut sys = System::new([Particle::free([0.0_f64], [0.0], 1.0)?], Gravity::new([-2.0])?)?.with_scratch::<3>();
 /// sys.step(&mut Midpoint, 1.0)?;
 /// assert_eq!(sys.position(0), Some([-1.0])); // exact for constant acceleration

@@ -56,7 +56,7 @@ pub struct Workspace<'a, S, const D: usize> {
 /// # Examples
 ///
 /// ```
-/// use mote::{ForwardEuler, Gravity, Integrator, NextState};
+/// use motes::{ForwardEuler, Gravity, Integrator, NextState};
 /// let (x, v, m, w) = ([[1.0_f64]], [[0.0]], [2.0], [0.5]);
 /// let (mut nx, mut nv, mut scratch) = ([[0.0]], [[0.0]], [[0.0]]);
 /// let next = NextState {
@@ -103,7 +103,7 @@ pub struct NextState<'a, S, const D: usize> {
 /// # Examples
 ///
 /// ```
-/// use mote::{ForwardEuler, Scheme};
+/// use motes::{ForwardEuler, Scheme};
 /// assert_eq!(ForwardEuler::NAME, "forward-euler");
 /// // x' = x + h v, v' = v + h (-w2 x - beta v)
 /// assert_eq!(ForwardEuler::amplification(0.5, 4.0, 1.0), Some([[1.0, 0.5], [-2.0, 0.5]]));
@@ -138,8 +138,8 @@ pub(crate) fn matrix_of(step: impl Fn(f64, f64) -> (f64, f64)) -> [[f64; 2]; 2] 
 /// # Examples
 ///
 /// ```
-/// use mote::{AnchorSpring, ForwardEuler, Integrator, Particle, System};
-/// fn run<I: Integrator<f64, 1>>(mut integrator: I) -> Result<f64, mote::StepError> {
+/// use motes::{AnchorSpring, ForwardEuler, Integrator, Particle, System};
+/// fn run<I: Integrator<f64, 1>>(mut integrator: I) -> Result<f64, motes::StepError> {
 ///     let anchors = [AnchorSpring::new(0, [0.0], 1.0, 0.0).unwrap()];
 ///     let mut sys = System::new([Particle::free([1.0], [0.0], 1.0).unwrap()], anchors).unwrap();
 ///     for _ in 0..10 {
@@ -148,7 +148,7 @@ pub(crate) fn matrix_of(step: impl Fn(f64, f64) -> (f64, f64)) -> [[f64; 2]; 2] 
 ///     Ok(sys.position(0).unwrap()[0])
 /// }
 /// assert!((run(ForwardEuler)? - 1.0_f64.cos()).abs() < 0.05);
-/// # Ok::<(), mote::StepError>(())
+/// # Ok::<(), motes::StepError>(())
 /// ```
 pub trait Integrator<S: Scalar, const D: usize>: Scheme {
     /// Scratch buffers (each one vector per particle) that a step needs.

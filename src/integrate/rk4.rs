@@ -21,7 +21,7 @@ use crate::{Force, Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{AnchorSpring, DampedOscillator, Particle, Rk4, System};
+/// use motes::{AnchorSpring, DampedOscillator, Particle, Rk4, System};
 /// let mut sys = System::new([Particle::free([1.0_f64], [0.0], 1.0)?], [AnchorSpring::new(0, [0.0], 4.0, 0.4)?])?.with_scratch::<5>();
 /// sys.advance(&mut Rk4, 1.0, 100)?;
 /// let exact = DampedOscillator::new(1.0, 4.0, 0.4)?.state_at(1.0, 0.0, 1.0);

@@ -21,7 +21,7 @@ use crate::{Force, Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{AnchorSpring, Particle, SymplecticEuler, System};
+/// use motes::{AnchorSpring, Particle, SymplecticEuler, System};
 /// let mut sys = System::new([Particle::free([1.0_f64], [0.0], 1.0)?], [AnchorSpring::new(0, [0.0], 1.0, 0.0)?])?;
 /// sys.step(&mut SymplecticEuler, 0.5)?;
 /// assert_eq!(sys.velocity(0), Some([-0.5]));

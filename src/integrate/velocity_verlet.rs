@@ -28,7 +28,7 @@ use crate::{Force, Scalar, StepError};
 /// # Examples
 ///
 /// ```
-/// use mote::{Gravity, Particle, System, VelocityVerlet};
+/// use motes::{Gravity, Particle, System, VelocityVerlet};
 /// let mut sys = System::new([Particle::free([0.0_f64], [1.0], 1.0)?], Gravity::new([-2.0])?)?.with_scratch::<4>();
 /// sys.step(&mut VelocityVerlet, 1.0)?;
 /// assert_eq!((sys.position(0), sys.velocity(0)), (Some([0.0]), Some([-1.0])));

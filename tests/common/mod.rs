@@ -1,7 +1,7 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
 
-use mote::{AnchorSpring, Integrator, Particle, Scalar, StepError, System};
+use motes::{AnchorSpring, Integrator, Particle, Scalar, StepError, System};
 
 /// `value` in scalar `S` (tests may panic on unrepresentable input).
 pub fn s<S: Scalar>(value: f64) -> S {
@@ -86,7 +86,7 @@ pub fn seed_lattice<S: Scalar>(
     k: f64,
     b: f64,
     lift: f64,
-) -> (Vec<Particle<S, 3>>, Vec<mote::Spring<S>>) {
+) -> (Vec<Particle<S, 3>>, Vec<motes::Spring<S>>) {
     let mut particles = Vec::with_capacity(n * n);
     let c = n / 2;
     for i in 0..n {
@@ -105,10 +105,10 @@ pub fn seed_lattice<S: Scalar>(
         for j in 0..n {
             let id = i * n + j;
             if i + 1 < n {
-                springs.push(mote::Spring::new(id, id + n, s(k)).unwrap().with_damping(s(b)).unwrap());
+                springs.push(motes::Spring::new(id, id + n, s(k)).unwrap().with_damping(s(b)).unwrap());
             }
             if j + 1 < n {
-                springs.push(mote::Spring::new(id, id + 1, s(k)).unwrap().with_damping(s(b)).unwrap());
+                springs.push(motes::Spring::new(id, id + 1, s(k)).unwrap().with_damping(s(b)).unwrap());
             }
         }
     }

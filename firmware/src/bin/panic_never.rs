@@ -15,17 +15,17 @@ use core::panic::PanicInfo;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::debug;
 use fixed::types::I16F16;
-use mote::{AnchorSpring, BackwardEuler, ForwardEuler, Particle, System};
+use motes::{AnchorSpring, BackwardEuler, ForwardEuler, Particle, System};
 
 unsafe extern "C" {
     /// Never defined: referencing it from a reachable panic makes the link fail.
-    fn mote_step_paths_can_panic() -> !;
+    fn motes_step_paths_can_panic() -> !;
 }
 
 #[panic_handler]
 fn panic(_: &PanicInfo) -> ! {
     // SAFETY: never executed; the call exists only to fail the link if a panic is reachable.
-    unsafe { mote_step_paths_can_panic() }
+    unsafe { motes_step_paths_can_panic() }
 }
 
 #[entry]

@@ -1,4 +1,4 @@
-//! The smallest program that steps the f32 8 x 8 lattice with Forward Euler: its `mote::`
+//! The smallest program that steps the f32 8 x 8 lattice with Forward Euler: its `motes::`
 //! symbols are the step code whose flash size the budget bounds (`budgets.sh`).
 #![no_std]
 #![no_main]
@@ -12,7 +12,7 @@ use core::panic::PanicInfo;
 
 use cortex_m_rt::entry;
 use cortex_m_semihosting::debug;
-use mote::{ForwardEuler, System};
+use motes::{ForwardEuler, System};
 
 #[panic_handler]
 fn panic(_: &PanicInfo) -> ! {
