@@ -29,10 +29,11 @@ count() { # command... -> instructions
 printf '%-6s %-11s %14s\n' C program insns/p-step
 for c in "${sizes[@]}"; do
     n=$(( (c + 1) * (c + 1) ))
-    for p in cpp-ref cpp-soa motes-grid motes-f64 motes-q16 motes-list rust-naive; do
+    for p in cpp-ref cpp-soa motes-grid motes-grid-gd motes-f64 motes-q16 motes-list rust-naive; do
         case "$p" in
             cpp-*) cmd=("$out/$p" "$c") ;;
             motes-grid) cmd=("$motes" grid "$c") ;;
+            motes-grid-gd) cmd=("$motes" grid-gd "$c") ;;
             motes-f64) cmd=("$motes" grid-f64 "$c") ;;
             motes-q16) cmd=("$motes" grid-q16 "$c") ;;
             motes-list) cmd=("$motes" list "$c") ;;

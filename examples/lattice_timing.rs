@@ -5,8 +5,8 @@
 //! cargo run --release --features std --example lattice_timing -- KIND [C] [STEPS]
 //! ```
 //!
-//! KIND `grid` is a `System`-like `DynSystem` with `GridSprings`, `list` the same with a `Vec`
-//! of `Spring`s (both f32), `grid-f64` and `grid-q16` the grid in f64 and Q16.16, `naive` the
+//! KIND `grid` is a `System`-like `DynSystem` with `GridSprings`, `grid-gd` the grid followed by
+//! gravity and drag (one fused pass), `list` the same with a `Vec` of `Spring`s (all f32), `grid-f64` and `grid-q16` the grid in f64 and Q16.16, `naive` the
 //! plain Rust baseline of `benches/common.rs`. Prints
 //! `checksum X ns_per_substep Y ns_per_particle_substep Z`.
 
@@ -15,7 +15,7 @@ mod common;
 
 use common::{Naive, checksum, lattice_particles, lattice_springs};
 use fixed::types::I16F16;
-use motes::{DynSystem, Force, ForwardEuler, GridSprings, Scalar};
+use motes::{Drag, DynSystem, Force, ForwardEuler, Gravity, GridSprings, Scalar};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -44,12 +44,17 @@ fn main() -> ExitCode {
     let c: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(40);
     let steps: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(4000);
     if c < 2 || steps == 0 {
-        eprintln!("usage: lattice_timing grid|grid-f64|grid-q16|list|naive [C >= 2] [STEPS >= 1]");
+        eprintln!("usage: lattice_timing grid|grid-gd|grid-f64|grid-q16|list|naive [C >= 2] [STEPS >= 1]");
         return ExitCode::from(2);
     }
     let n = (c + 1) * (c + 1);
     let result = match kind {
         "grid" => grid::<f32>(c).and_then(|g| run(c, steps, g)),
+        "grid-gd" => grid::<f32>(c).and_then(|g| {
+            let bad = motes::StepError::InvalidTimeStep;
+            let (gravity, drag) = (Gravity::new([0.0, 0.0, -9.81]).map_err(|_| bad)?, Drag::new(0.1).map_err(|_| bad)?);
+            run(c, steps, (g, gravity, drag))
+        }),
         "grid-f64" => grid::<f64>(c).and_then(|g| run(c, steps, g)),
         "grid-q16" => grid::<I16F16>(c).and_then(|g| run(c, steps, g)),
         "list" => run::<f32, _>(c, steps, lattice_springs::<f32>(c)),

@@ -46,7 +46,7 @@ pub(crate) fn kinetic_energy<S: Scalar, const D: usize>(velocity: &[[S; D]], mas
         let e = StepError::Overflow { particle: Some(i) };
         twice = twice.checked_add(m.checked_mul(dot(*v, *v).ok_or(e)?).ok_or(e)?).ok_or(e)?;
     }
-    crate::force::half(twice).ok_or(StepError::Overflow { particle: None })
+    crate::vector::half(twice).ok_or(StepError::Overflow { particle: None })
 }
 
 /// `sum m v`.

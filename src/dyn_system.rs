@@ -7,7 +7,7 @@ use crate::diagnostics::Diagnostics;
 use crate::integrate::{Integrator, NextState, Workspace};
 use crate::particle::{at_index, check_state, inverse_mass};
 use crate::system::{check_dt, system_api};
-use crate::{AdvanceError, ConfigError, Force, Particle, Scalar, State, StepError};
+use crate::{AdvanceError, ConfigError, Force, Kernel, Particle, Pointwise, Scalar, State, StepError};
 
 /// `n` particles in `D` dimensions, `n` chosen at run time: the same kernels and methods as
 /// [`System`](crate::System), with `Vec` storage. Scratch memory grows on the first step with an
@@ -16,8 +16,8 @@ use crate::{AdvanceError, ConfigError, Force, Particle, Scalar, State, StepError
 /// The Euler schemes ([`Integrator::WRITES_NEXT`]) step a `DynSystem` through
 /// [`Integrator::step_into`]: the system keeps a second copy of its positions and velocities,
 /// the step writes the new state there, computed together with the force where the force has
-/// a fused step ([`Force::fused_euler`], e.g. [`GridSprings`](crate::GridSprings)) and
-/// otherwise block by block while the forces are in cache ([`Force::assign_blocks`]), and the
+/// a fused step ([`Evaluate::fused_euler`](crate::Evaluate::fused_euler), e.g. [`GridSprings`](crate::GridSprings)) and
+/// otherwise block by block while the forces are in cache ([`Evaluate::assign_blocks`](crate::Evaluate::assign_blocks)), and the
 /// two copies are swapped, so that no pass copies the new state back. That costs 3 `D`-vectors
 /// per particle more than a [`System`](crate::System) (the second copy and the inverse masses
 /// per component); the results are bit for bit those of `System`'s in-place step.
@@ -39,8 +39,14 @@ pub struct DynSystem<S, F, const D: usize> {
     velocity: LineAligned<[S; D]>,
     mass: LineAligned<S>,
     inv_mass: LineAligned<S>,
-    /// `inv_mass`, each repeated `D` times (for [`Force::fused_euler`]).
+    /// `inv_mass`, each repeated `D` times (for [`Evaluate::fused_euler`](crate::Evaluate::fused_euler)).
     inv_mass_components: LineAligned<[S; D]>,
+    /// Every particle's `m g` for the gravity term of the force's fused step
+    /// ([`EulerStep::gravity_force`](crate::EulerStep::gravity_force)), and the `g` it was
+    /// computed for (bits of each component as `f64`); empty and `None` until a fused step
+    /// with gravity needs it.
+    gravity_force: LineAligned<[S; D]>,
+    gravity_for: Option<[u64; D]>,
     forces: F,
     scratch: LineAligned<[S; D]>,
     /// The second copy of the state, which integrators with
@@ -70,6 +76,8 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             mass: particles.iter().map(|p| p.mass).collect(),
             inv_mass_components: inv_mass.iter().map(|&w| [w; D]).collect(),
             inv_mass: LineAligned::new(&inv_mass),
+            gravity_force: LineAligned::new(&[]),
+            gravity_for: None,
             forces,
             scratch: LineAligned::new(&[]),
             next_position: LineAligned::new(&[]),
@@ -89,12 +97,14 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             return integrator.step(ws, forces, dt);
         }
         self.reserve::<I>();
+        self.update_gravity_force();
         let next = NextState {
             position: &self.position,
             velocity: &self.velocity,
             mass: &self.mass,
             inv_mass: &self.inv_mass,
             inv_mass_components: &self.inv_mass_components,
+            gravity_force: if self.gravity_for.is_some() { &self.gravity_force } else { &[] },
             next_position: &mut self.next_position,
             next_velocity: &mut self.next_velocity,
             scratch: &mut self.scratch,
@@ -103,6 +113,28 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
         core::mem::swap(&mut self.position, &mut self.next_position);
         core::mem::swap(&mut self.velocity, &mut self.next_velocity);
         Ok(())
+    }
+
+    /// Brings `gravity_force` up to date with the terms of the force's speed path (the lattice
+    /// followed by gravity or drag; `g = 0` without gravity): recomputed when `g` changed, as
+    /// [`Gravity`](crate::Gravity) computes each `m g`; left empty (`gravity_for` `None`,
+    /// so the step is not fused) when a product overflows.
+    fn update_gravity_force(&mut self) {
+        let g = match self.forces.kernel() {
+            Kernel::Grid(_, then) if then != Pointwise::NONE => then.gravity_vector().unwrap_or([S::ZERO; D]),
+            _ => return,
+        };
+        // compared bit for bit (0 and -0 give products of different signs)
+        let key = g.map(|c| c.to_f64().to_bits());
+        if self.gravity_for == Some(key) {
+            return;
+        }
+        self.gravity_for = None;
+        let products: Option<Vec<[S; D]>> = self.mass.iter().map(|&m| crate::vector::scale(m, g)).collect();
+        if let Some(products) = products {
+            self.gravity_force = LineAligned::new(&products);
+            self.gravity_for = Some(key);
+        }
     }
 
     /// One scalar per particle for [`stability_bounds`](Self::stability_bounds).

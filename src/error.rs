@@ -236,3 +236,70 @@ impl core::error::Error for AdvanceError {
         Some(&self.error)
     }
 }
+
+/// Any error of the crate, for `?` in code that builds and steps systems (a `no_std` `main`
+/// included): every layer's error converts into it with `From`.
+///
+/// # Examples
+///
+/// ```
+/// use motes::{Drag, Error, ForwardEuler, Particle, StepError, System};
+/// fn run() -> Result<f32, Error> {
+///     let mut sys = System::new([Particle::free([0.0_f32], [1.0], 1.0)?], Drag::new(0.5)?)?;
+///     sys.step(&mut ForwardEuler, 0.1)?;
+///     sys.advance(&mut ForwardEuler, 0.1, 0)?; // zero sub-steps: an error
+///     Ok(sys.position(0).unwrap_or([0.0])[0])
+/// }
+/// let err = run().unwrap_err();
+/// assert_eq!(err, Error::Advance(motes::AdvanceError { completed: 0, error: StepError::InvalidTimeStep }));
+/// assert_eq!(err.to_string(), "sub-step 0 failed: time step must be finite and greater than zero");
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
+pub enum Error {
+    /// Building a system or force failed.
+    Config(ConfigError),
+    /// A step failed (the state is as it was before it).
+    Step(StepError),
+    /// A sub-step of `advance` failed.
+    Advance(AdvanceError),
+}
+
+impl From<ConfigError> for Error {
+    fn from(e: ConfigError) -> Self {
+        Self::Config(e)
+    }
+}
+
+impl From<StepError> for Error {
+    fn from(e: StepError) -> Self {
+        Self::Step(e)
+    }
+}
+
+impl From<AdvanceError> for Error {
+    fn from(e: AdvanceError) -> Self {
+        Self::Advance(e)
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Config(e) => e.fmt(f),
+            Self::Step(e) => e.fmt(f),
+            Self::Advance(e) => e.fmt(f),
+        }
+    }
+}
+
+impl core::error::Error for Error {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            Self::Config(e) => Some(e),
+            Self::Step(e) => Some(e),
+            Self::Advance(e) => Some(e),
+        }
+    }
+}

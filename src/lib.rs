@@ -44,6 +44,36 @@
 #[cfg(feature = "alloc")]
 extern crate alloc;
 
+/// The `fixed` crate this one is built with (`motes::fixed::types::I16F16`), so that fixed-point
+/// scalars always match the library's.
+pub use fixed;
+/// The `heapless` crate this one is built with, for `heapless::Vec` force lists that are
+/// [`Force`]s whatever `heapless` version the application itself uses.
+pub use heapless;
+
+/// The names most programs use: `use motes::prelude::*;`.
+///
+/// # Examples
+///
+/// ```
+/// use motes::prelude::*;
+/// let mut sys = System::new([Particle::free([0.0_f32], [0.0], 1.0)?], Gravity::new([-9.75])?)?;
+/// sys.step(&mut ForwardEuler, 0.5)?;
+/// assert_eq!(sys.velocity(0), Some([-4.875]));
+/// let q = System::new([Particle::free([I16F16::ZERO], [I16F16::ZERO], I16F16::ONE)?], Drag::new(I16F16::lit("0.5"))?)?;
+/// assert_eq!(q.len(), 1);
+/// # Ok::<(), Error>(())
+/// ```
+pub mod prelude {
+    #[cfg(feature = "alloc")]
+    pub use crate::DynSystem;
+    pub use crate::fixed::types::{I8F24, I16F16};
+    pub use crate::{
+        AnchorSpring, ConfigError, Drag, Error, Evaluate, Force, ForwardEuler, Gravity, GridSprings, Integrator,
+        Particle, Rk4, Scalar, Spring, State, StepError, SymplecticEuler, System, VelocityVerlet,
+    };
+}
+
 #[cfg(feature = "alloc")]
 mod aligned;
 mod analytic;
@@ -55,9 +85,11 @@ mod error;
 mod exact;
 mod force;
 mod integrate;
+mod kernel;
 mod particle;
 mod scalar;
 mod stability;
+mod state;
 mod system;
 mod vector;
 
@@ -65,18 +97,17 @@ pub use analytic::{DampedOscillator, OscillatorState, Regime};
 pub use diagnostics::Diagnostics;
 #[cfg(feature = "alloc")]
 pub use dyn_system::DynSystem;
-pub use error::{AdvanceError, ConfigError, Parameter, StepError};
-pub use force::{
-    AnchorSpring, BlockVisitor, DampingProfile, Derivative, Drag, Element, EulerStep, Force, Gravity, GridSprings,
-    Spring, State,
-};
+pub use error::{AdvanceError, ConfigError, Error, Parameter, StepError};
+pub use force::{AnchorSpring, DampingProfile, Derivative, Drag, Element, Evaluate, Force, Gravity, Spring};
 pub use integrate::{
     BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, Rk4, Scheme,
     SolverSettings, SymplecticEuler, VelocityVerlet, Workspace,
 };
+pub use kernel::{BlockVisitor, EulerStep, GridSprings, Kernel, Pointwise, SpeedPath};
 pub use particle::Particle;
 pub use scalar::Scalar;
 pub use stability::StabilityBounds;
+pub use state::State;
 pub use system::System;
 
 /// The README's examples, compiled and run as doc-tests.

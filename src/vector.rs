@@ -95,3 +95,29 @@ pub(crate) fn all_finite<S: Scalar>(values: &[S]) -> bool {
 pub(crate) fn finiteness_key<S: Scalar>(values: &[S]) -> u32 {
     values.iter().fold(0, |key, v| key.max(v.finiteness_key()))
 }
+
+/// `x / 2`: exact for floats (away from the subnormals); fixed point rounds an odd last bit
+/// to even. `None` on fixed-point overflow (never for `x` in range).
+#[inline(always)]
+pub(crate) fn half<S: Scalar>(x: S) -> Option<S> {
+    x.checked_div(S::ONE.checked_add(S::ONE)?)
+}
+
+/// The overflow error of particle `i`.
+#[inline(always)]
+pub(crate) const fn overflow(i: usize) -> crate::StepError {
+    crate::StepError::Overflow { particle: Some(i) }
+}
+
+/// Checks a force parameter: finite and not negative.
+pub(crate) fn non_negative<S: Scalar>(
+    value: S,
+    parameter: crate::Parameter,
+    index: Option<usize>,
+) -> Result<S, crate::ConfigError> {
+    if value.is_finite() && value >= S::ZERO {
+        Ok(value)
+    } else {
+        Err(crate::ConfigError::InvalidParameter { parameter, index })
+    }
+}

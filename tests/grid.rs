@@ -6,8 +6,8 @@ mod common;
 use common::{s, to_f64};
 use fixed::types::{I8F24, I16F16};
 use motes::{
-    ConfigError, Derivative, DynSystem, Force, ForwardEuler, GridSprings, Particle, Scalar, Spring, State, StepError,
-    SymplecticEuler,
+    ConfigError, Derivative, DynSystem, Evaluate, Force, ForwardEuler, GridSprings, Kernel, Particle, Scalar,
+    SpeedPath, Spring, State, StepError, SymplecticEuler,
 };
 
 /// Grid shapes that cover every edge case: single nodes, chains both ways, rows of 2 and 3
@@ -212,10 +212,29 @@ fn assign_blocks_errors() {
 /// blocks), `System` in place: the same states bit for bit, the same errors, and an error
 /// leaves both unchanged.
 fn dyn_system_steps_like_system<S: Scalar>((): ()) {
+    let (_, _, _, grid, _) = case::<S, 1>(3, 700, 2, 99);
+    steps_like_system(grid);
+    let (gravity, drag) = (motes::Gravity::new([s(-9.75)]).unwrap(), motes::Drag::new(s(0.375)).unwrap());
+    steps_like_system((grid, gravity, drag));
+    steps_like_system((grid, drag, gravity));
+}
+
+/// Sets the gravity of a force that has one (the tuples of [`dyn_system_steps_like_system`]).
+fn replace_gravity<S: Scalar, F: std::any::Any>(forces: &mut F, gravity: motes::Gravity<S, 1>) {
+    let any: &mut dyn std::any::Any = forces;
+    if let Some(f) = any.downcast_mut::<(GridSprings<S>, motes::Gravity<S, 1>, motes::Drag<S>)>() {
+        f.1 = gravity;
+    } else if let Some(f) = any.downcast_mut::<(GridSprings<S>, motes::Drag<S>, motes::Gravity<S, 1>)>() {
+        f.2 = gravity;
+    }
+}
+
+/// [`dyn_system_steps_like_system`] for one force on the 3 x 700 grid at offset 2.
+fn steps_like_system<S: Scalar, F: Force<S, 1> + Clone + std::any::Any>(forces: F) {
     const ROWS: usize = 3;
     const COLS: usize = 700;
     const N: usize = 2 + ROWS * COLS + 1;
-    let (x, v, m, grid, _) = case::<S, 1>(ROWS, COLS, 2, 99);
+    let (x, v, m, _, _) = case::<S, 1>(ROWS, COLS, 2, 99);
     let particles: Vec<Particle<S, 1>> = (0..N)
         .map(|i| {
             if m[i] == S::ZERO {
@@ -227,8 +246,8 @@ fn dyn_system_steps_like_system<S: Scalar>((): ()) {
         .collect::<Result<_, _>>()
         .unwrap();
     let array: [Particle<S, 1>; N] = particles.clone().try_into().unwrap();
-    let mut fixed = Box::new(motes::System::new(array, grid).unwrap());
-    let mut dynamic = DynSystem::new(&particles, grid).unwrap();
+    let mut fixed = Box::new(motes::System::new(array, forces.clone()).unwrap());
+    let mut dynamic = DynSystem::new(&particles, forces).unwrap();
     let bits = |p: &[[S; 1]]| -> Vec<u64> { p.iter().map(|c| c[0].to_f64().to_bits()).collect() };
     let dt = s::<S>(0.125);
     for step in 0..6 {
@@ -240,6 +259,16 @@ fn dyn_system_steps_like_system<S: Scalar>((): ()) {
         assert_eq!(a, b, "step {step}");
         assert_eq!(bits(fixed.positions()), bits(dynamic.positions()), "step {step}");
         assert_eq!(bits(fixed.velocities()), bits(dynamic.velocities()), "step {step}");
+    }
+    // The forces changed between steps (gravity reversed, to -0 and back): still the same.
+    for g in [s::<S>(9.75), -S::ZERO, S::ZERO, s(-9.75)] {
+        let gravity = motes::Gravity::new([g]).unwrap();
+        replace_gravity(fixed.forces_mut(), gravity);
+        replace_gravity(dynamic.forces_mut(), gravity);
+        let (a, b) = (fixed.step(&mut ForwardEuler, dt), dynamic.step(&mut ForwardEuler, dt));
+        assert_eq!(a, b);
+        assert_eq!(bits(fixed.positions()), bits(dynamic.positions()), "gravity {g:?}");
+        assert_eq!(bits(fixed.velocities()), bits(dynamic.velocities()), "gravity {g:?}");
     }
     // A state that fails: a huge velocity in the last block (floats: infinite, fixed point:
     // overflow), with the same error and both states unchanged.
@@ -478,6 +507,7 @@ fn default_step_into_is_step() {
                 mass: &m,
                 inv_mass: &w,
                 inv_mass_components: &wc,
+                gravity_force: &[],
                 next_position: $nx,
                 next_velocity: $nv,
                 scratch: $scratch,
@@ -502,13 +532,22 @@ fn blocks_that_skip_particles_are_an_error() {
         fn accumulate(&self, _: &State<'_, f64, 1>, _: &mut [[f64; 1]]) -> Result<(), StepError> {
             Ok(())
         }
-        fn assign_blocks(
+        fn kernel(&self) -> Kernel<'_, f64, 1> {
+            Kernel::Custom(self)
+        }
+    }
+    impl SpeedPath<f64, 1> for Skipping {
+        fn write(&self, _: &State<'_, f64, 1>, force: &mut [[f64; 1]]) -> Result<(), StepError> {
+            force.fill([0.0]);
+            Ok(())
+        }
+        fn write_blocks(
             &self,
             state: &State<'_, f64, 1>,
             force: &mut [[f64; 1]],
             visit: &mut motes::BlockVisitor<'_, f64, 1>,
         ) -> Result<(), StepError> {
-            self.assign(state, force)?;
+            self.write(state, force)?;
             let n = force.len();
             visit(0..1, &force[..1])?;
             visit(2..n, &force[2..])
@@ -519,13 +558,22 @@ fn blocks_that_skip_particles_are_an_error() {
         fn accumulate(&self, _: &State<'_, f64, 1>, _: &mut [[f64; 1]]) -> Result<(), StepError> {
             Ok(())
         }
-        fn assign_blocks(
+        fn kernel(&self) -> Kernel<'_, f64, 1> {
+            Kernel::Custom(self)
+        }
+    }
+    impl SpeedPath<f64, 1> for Short {
+        fn write(&self, _: &State<'_, f64, 1>, force: &mut [[f64; 1]]) -> Result<(), StepError> {
+            force.fill([0.0]);
+            Ok(())
+        }
+        fn write_blocks(
             &self,
             state: &State<'_, f64, 1>,
             force: &mut [[f64; 1]],
             visit: &mut motes::BlockVisitor<'_, f64, 1>,
         ) -> Result<(), StepError> {
-            self.assign(state, force)?;
+            self.write(state, force)?;
             visit(0..2, &force[..2])
         }
     }
@@ -574,6 +622,7 @@ fn fused_euler_is_the_step<S: Scalar>((): ()) {
                 let (mut nx, mut nv, mut scratch) = (vec![[S::ONE; 3]; x.len()], vec![[S::ONE; 3]; x.len()], f.clone());
                 let step = motes::EulerStep {
                     inv_mass: &w,
+                    gravity_force: &[],
                     dt,
                     symplectic,
                     next_position: &mut nx,
@@ -598,6 +647,7 @@ fn fused_euler_is_the_step<S: Scalar>((): ()) {
         let (mut nx, mut nv, mut f) = (x.clone(), v.clone(), x.clone());
         let step = motes::EulerStep {
             inv_mass: &w,
+            gravity_force: &[],
             dt: s(1.5),
             symplectic: false,
             next_position: &mut nx,
@@ -610,6 +660,106 @@ fn fused_euler_is_the_step<S: Scalar>((): ()) {
     }
 }
 per_scalar!(fused_euler_is_the_step {
+    f64: f64 => (),
+    f32: f32 => (),
+    q16_16: I16F16 => (),
+    q8_24: I8F24 => (),
+});
+
+/// The lattice followed by gravity, drag, or gravity then drag is fused into one pass
+/// (`Kernel::Grid`), and that pass writes the bits of the Euler step from the forces
+/// `accumulate` gives into a zeroed buffer, for every shape and offset, both schemes, masses
+/// 0 (pinned), 1, 2 and 0.5; drag then gravity is described but not fused; a lattice after
+/// another force is not described (`Kernel::None`) or only as the tuple's own path.
+fn fused_terms_are_the_step<S: Scalar>((): ()) {
+    use motes::{Drag, Gravity, Kernel};
+    fn check<S: Scalar, F: Force<S, 3>>(
+        forces: &F,
+        (rows, cols, offset): (usize, usize, usize),
+        seed: u64,
+        fusable: bool,
+    ) {
+        let bits = |f: &[[S; 3]]| -> Vec<[u64; 3]> { f.iter().map(|p| to_f64(*p).map(f64::to_bits)).collect() };
+        assert!(matches!(forces.kernel(), Kernel::Grid(..)));
+        let dt = s::<S>(0.0625);
+        let (x, v, m, _, _) = case::<S, 3>(rows, cols, offset, seed);
+        let m: Vec<S> =
+            m.iter().enumerate().map(|(i, &m)| if m == S::ZERO { m } else { s([1.0, 2.0, 0.5][i % 3]) }).collect();
+        let w: Vec<[S; 3]> =
+            m.iter().map(|&m| [if m == S::ZERO { S::ZERO } else { S::ONE.checked_div(m).unwrap() }; 3]).collect();
+        let state = State { position: &x, velocity: &v, mass: &m };
+        let mut f = vec![[S::ZERO; 3]; x.len()];
+        forces.accumulate(&state, &mut f).unwrap();
+        let Kernel::Grid(_, then) = forces.kernel() else { unreachable!() };
+        // each particle's `m g`, `g = 0` without a gravity term
+        let g = then.gravity_vector().unwrap_or([S::ZERO; 3]);
+        let gravity_force: Vec<[S; 3]> = m.iter().map(|&m| g.map(|g| m.checked_mul(g).unwrap())).collect();
+        if cols >= 2 {
+            // terms without each particle's `m g`: not fused
+            let (mut nx, mut nv, mut scratch) = (x.clone(), v.clone(), f.clone());
+            let step = motes::EulerStep {
+                inv_mass: &w,
+                gravity_force: &gravity_force[1..],
+                dt,
+                symplectic: false,
+                next_position: &mut nx,
+                next_velocity: &mut nv,
+                scratch: &mut scratch,
+            };
+            assert!(!forces.fused_euler(&state, step));
+        }
+        for symplectic in [false, true] {
+            let (mut want_x, mut want_v) = (x.clone(), v.clone());
+            for i in 0..x.len() {
+                for d in 0..3 {
+                    let p = if S::IS_FIXED {
+                        dt.checked_mul(w[i][d].checked_mul(f[i][d]).unwrap()).unwrap()
+                    } else {
+                        dt.checked_mul(w[i][d]).unwrap().checked_mul(f[i][d]).unwrap()
+                    };
+                    want_v[i][d] = v[i][d].checked_add(p).unwrap();
+                    let s = if symplectic { want_v[i][d] } else { v[i][d] };
+                    want_x[i][d] = x[i][d].checked_add(dt.checked_mul(s).unwrap()).unwrap();
+                }
+            }
+            let (mut nx, mut nv, mut scratch) = (vec![[S::ONE; 3]; x.len()], vec![[S::ONE; 3]; x.len()], f.clone());
+            let step = motes::EulerStep {
+                inv_mass: &w,
+                gravity_force: &gravity_force,
+                dt,
+                symplectic,
+                next_position: &mut nx,
+                next_velocity: &mut nv,
+                scratch: &mut scratch,
+            };
+            let fused = forces.fused_euler(&state, step);
+            let case = format!("{rows}x{cols}+{offset} symplectic {symplectic}");
+            assert_eq!(fused, fusable && cols >= 2, "{case}");
+            if fused {
+                assert_eq!((bits(&nx), bits(&nv)), (bits(&want_x), bits(&want_v)), "{case}");
+            }
+        }
+    }
+    let (gravity, drag) = (Gravity::new([s(0.5), S::ZERO, s(-9.75)]).unwrap(), Drag::new(s(0.375)).unwrap());
+    for (rows, cols) in SHAPES.into_iter().chain([(41, 41), (3, 1000), (4, 2)]) {
+        for offset in [0, 2] {
+            let seed = 31 + rows as u64 * 5 + cols as u64;
+            let (_, _, _, grid, _) = case::<S, 3>(rows, cols, offset, seed);
+            let shape = (rows, cols, offset);
+            check(&(grid, gravity), shape, seed, true);
+            check(&(grid, drag), shape, seed, true);
+            check(&(grid, gravity, drag), shape, seed, true);
+            check(&(grid, (gravity, drag)), shape, seed, true);
+            // drag before gravity: described, but not fused (its blocks are, tested below)
+            check(&(grid, drag, gravity), shape, seed, false);
+            check(&(grid, (drag, gravity)), shape, seed, false);
+        }
+    }
+    let (_, _, _, grid, _) = case::<S, 3>(3, 3, 0, 1);
+    assert!(matches!(Force::<S, 3>::kernel(&(gravity, grid)), Kernel::None));
+    assert!(matches!(Force::<S, 3>::kernel(&(grid, gravity, gravity)), Kernel::Custom(_)));
+}
+per_scalar!(fused_terms_are_the_step {
     f64: f64 => (),
     f32: f32 => (),
     q16_16: I16F16 => (),

@@ -115,7 +115,7 @@ pub fn steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result<()> 
 /// The `step_grid` invariants, those of [`steps`], on a `GridSprings` lattice (1 to 7 x 1 to 7
 /// nodes at an offset of 0 to 3, up to 2 particles after it) with arbitrary states, masses,
 /// stiffness and damping, plus gravity and drag: the grid's flagged fast path, its checked
-/// fallback and the integrators' use of `Force::assign`.
+/// fallback and the integrators' use of `Evaluate::assign`.
 pub fn grid_steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result<()> {
     let (rows, cols) = (u.int_in_range(1..=7usize)?, u.int_in_range(1..=7usize)?);
     let offset = u.int_in_range(0..=3usize)?;
@@ -129,8 +129,8 @@ pub fn grid_steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result
     let (k, b) = (value(u)?, value(u)?);
     let grid = GridSprings::new(rows, cols, k).and_then(|g| g.with_damping(b));
     let Ok(grid) = grid else { return Ok(()) };
-    // The bare grid half of the time: its own blocks (`assign_blocks`) and fused Euler step
-    // (`fused_euler`) run only when it is the system's whole force.
+    // The bare grid half of the time, otherwise followed by gravity and drag: both are fused
+    // into one pass (`fused_euler`), with the blocks (`assign_blocks`) as its fallback.
     if u.arbitrary()? {
         let mut sys = match DynSystem::new(&particles, grid.with_offset(offset)) {
             Ok(sys) => sys,

@@ -1,6 +1,7 @@
 //! The seed's Hookean spring from one particle to a fixed point.
 
 use super::{DampingProfile, Derivative, Element, State, add_row, non_negative, overflow, read, slot};
+use crate::vector::half;
 use crate::vector::{add, dot, scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
@@ -148,11 +149,4 @@ impl<S: Scalar, const D: usize> Element<S, D> for AnchorSpring<S, D> {
     fn damping_profile(&self) -> Option<DampingProfile> {
         DampingProfile::element(self.stiffness.to_f64(), self.damping.to_f64())
     }
-}
-
-/// `x / 2`: exact for floats (away from the subnormals); fixed point rounds an odd last bit
-/// to even.
-#[inline]
-pub(crate) fn half<S: Scalar>(x: S) -> Option<S> {
-    x.checked_div(S::ONE.checked_add(S::ONE)?)
 }

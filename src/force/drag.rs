@@ -1,6 +1,7 @@
 //! Linear drag.
 
 use super::{DampingProfile, Derivative, Force, State, add_row, non_negative, overflow};
+use crate::kernel::{Kernel, Pointwise};
 use crate::vector::{scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
@@ -40,10 +41,11 @@ impl<S: Scalar> Drag<S> {
 impl<S: Scalar, const D: usize> Force<S, D> for Drag<S> {
     #[inline]
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-        for (i, (f, v)) in force.iter_mut().zip(state.velocity).enumerate() {
-            *f = sub(*f, scale(self.coefficient, *v).ok_or(overflow(i))?).ok_or(overflow(i))?;
-        }
-        Ok(())
+        crate::kernel::drag_accumulate(self.coefficient, state, force)
+    }
+
+    fn kernel(&self) -> Kernel<'_, S, D> {
+        Kernel::Pointwise(Pointwise::drag(self.coefficient))
     }
 
     fn jacobian_product(

@@ -1,7 +1,8 @@
 //! Uniform gravity.
 
 use super::{Force, State, overflow};
-use crate::vector::{add_scaled, dot};
+use crate::kernel::{Kernel, Pointwise};
+use crate::vector::dot;
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
 /// Uniform gravity: `f = m g` on every free particle, potential energy `-m g . x`.
@@ -45,10 +46,11 @@ impl<S: Scalar, const D: usize> Gravity<S, D> {
 impl<S: Scalar, const D: usize> Force<S, D> for Gravity<S, D> {
     #[inline]
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-        for (i, (f, &m)) in force.iter_mut().zip(state.mass).enumerate() {
-            *f = add_scaled(*f, m, self.acceleration).ok_or(overflow(i))?;
-        }
-        Ok(())
+        crate::kernel::gravity_accumulate(self.acceleration, state, force)
+    }
+
+    fn kernel(&self) -> Kernel<'_, S, D> {
+        Kernel::Pointwise(Pointwise::gravity(self.acceleration))
     }
 
     fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {

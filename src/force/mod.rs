@@ -42,26 +42,12 @@ mod grid;
 mod spring;
 
 pub use anchor::AnchorSpring;
-pub(crate) use anchor::half;
 pub use drag::Drag;
 pub use gravity::Gravity;
-pub use grid::GridSprings;
 pub use spring::Spring;
 
-use crate::{ConfigError, Scalar, StepError};
-
-/// A read-only view of a system's state, as forces see it.
-///
-/// All three slices have the system's particle count as length. Pinned particles have mass zero.
-#[derive(Clone, Copy, Debug)]
-pub struct State<'a, S, const D: usize> {
-    /// Positions.
-    pub position: &'a [[S; D]],
-    /// Velocities.
-    pub velocity: &'a [[S; D]],
-    /// Masses; zero for pinned particles.
-    pub mass: &'a [S],
-}
+use crate::kernel::{BlockVisitor, EulerStep, Kernel, SpeedPath};
+use crate::{ConfigError, Scalar, State, StepError};
 
 /// Which derivative of a force [`Force::row_bounds`] bounds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -75,11 +61,11 @@ pub enum Derivative {
 
 /// Something that pushes particles: springs, gravity, drag, or your own.
 ///
-/// Only [`accumulate`](Self::accumulate) is required. [`assign`](Self::assign) is the same
-/// force written over the buffer (override it only to save the default's zeroing pass). The
-/// other methods serve energy diagnostics, the implicit integrators (force-Jacobian products)
-/// and the stability advisor; their defaults describe a force with no potential, no Jacobian
-/// and no stiffness.
+/// The trait holds the physics. Only [`accumulate`](Self::accumulate) is required. The other
+/// methods serve validation, energy diagnostics, the implicit integrators (force-Jacobian
+/// products) and the stability advisor; their defaults describe a force with no potential, no
+/// Jacobian and no stiffness. One optional hook, [`kernel`](Self::kernel), describes a speed
+/// path; the integrators evaluate every force through [`Evaluate`], which is derived from it.
 ///
 /// Implementations must not panic: use `get`/`get_mut` rather than indexing, and checked
 /// [`Scalar`] arithmetic, returning [`StepError::Overflow`] when it fails.
@@ -119,112 +105,13 @@ pub trait Force<S: Scalar, const D: usize> {
     /// force refers to a particle `force` does not have.
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError>;
 
-    /// Writes this force's contribution for every particle into `force`, overwriting what it
-    /// held: the same values, bit for bit, as [`accumulate`](Self::accumulate) into a zeroed
-    /// buffer. The integrators evaluate forces through it. The default zeroes `force` and
-    /// accumulates; a force that can write every value directly overrides it to save that pass
-    /// ([`GridSprings`] does). A tuple assigns its first element and accumulates the others.
-    ///
-    /// # Errors
-    ///
-    /// As [`accumulate`](Self::accumulate); `force` may then hold partial values.
-    ///
-    /// # Examples
-    ///
-    /// ```
-    /// use motes::{Force, Gravity, State};
-    /// let (x, v, m) = ([[0.0_f32, 0.0]], [[0.0, 0.0]], [2.0]);
-    /// let mut f = [[5.0, 5.0]]; // stale values are overwritten
-    /// Gravity::new([0.0, -9.75])?.assign(&State { position: &x, velocity: &v, mass: &m }, &mut f)?;
-    /// assert_eq!(f, [[0.0, -19.5]]);
-    /// # Ok::<(), Box<dyn std::error::Error>>(())
-    /// ```
-    #[inline(always)]
-    fn assign(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-        force.fill([S::ZERO; D]);
-        self.accumulate(state, force)
-    }
-
-    /// The forces of [`assign`](Self::assign), bit for bit, handed out block by block while
-    /// they are in cache: `visit(range, forces)` is called for consecutive ranges of particles
-    /// that cover `0..n` in order (`n` the state's length), each with the final forces of its
-    /// particles (`forces.len() == range.len()`), which are stored somewhere in the scratch
-    /// buffer `force` (`n` vectors long). [`DynSystem`](crate::DynSystem)'s Euler steps use the
-    /// forces of each block as soon as they are computed. The default assigns every force and
-    /// visits them as one block; [`GridSprings`] visits a few grid rows at a time, reusing the
-    /// start of `force`, so that a large grid's forces never leave the cache.
-    ///
-    /// # Errors
-    ///
-    /// As [`assign`](Self::assign), and the first error `visit` returns (which ends the
-    /// evaluation).
-    ///
-    /// # Examples
-    ///
-    /// ```
-    /// use motes::{Force, Gravity, State};
-    /// let (x, v, m) = ([[0.0_f32]; 3], [[0.0]; 3], [1.0, 2.0, 0.0]);
-    /// let mut f = [[0.0]; 3];
-    /// let mut seen = Vec::new();
-    /// Gravity::new([-2.0])?.assign_blocks(&State { position: &x, velocity: &v, mass: &m }, &mut f, &mut |r, fb| {
-    ///     seen.push((r, fb.to_vec()));
-    ///     Ok(())
-    /// })?;
-    /// assert_eq!(seen, [(0..3, vec![[-2.0], [-4.0], [0.0]])]);
-    /// # Ok::<(), Box<dyn std::error::Error>>(())
-    /// ```
-    fn assign_blocks(
-        &self,
-        state: &State<'_, S, D>,
-        force: &mut [[S; D]],
-        visit: &mut BlockVisitor<'_, S, D>,
-    ) -> Result<(), StepError> {
-        self.assign(state, force)?;
-        visit(0..force.len(), force)
-    }
-
-    /// Computes an Euler step together with the force, in one pass over the state, without
-    /// storing the forces. Returns `true` when it wrote every new position and velocity and
-    /// every operation succeeded with a finite result: then they are, bit for bit, what the
-    /// step computes from [`assign`](Self::assign)'s forces. Returns `false` when the force has
-    /// no fused step (the default) or a check failed or may have failed; the caller then takes
-    /// the general path, which computes the same values and the exact error, and must not use
-    /// what this wrote. [`GridSprings`] implements it; `DynSystem`'s Euler steps call it.
-    ///
-    /// # Examples
-    ///
-    /// ```
-    /// use motes::{EulerStep, Force, Gravity, GridSprings, State};
-    /// let (x, v, m) = ([[0.0_f32], [1.0], [3.0]], [[0.0]; 3], [1.0; 3]);
-    /// let state = State { position: &x, velocity: &v, mass: &m };
-    /// let (mut nx, mut nv, mut f) = ([[0.0]; 3], [[0.0]; 3], [[0.0]; 3]);
-    /// let inv_mass = [[1.0]; 3];
-    /// let step = EulerStep {
-    ///     inv_mass: &inv_mass,
-    ///     dt: 0.5,
-    ///     symplectic: false,
-    ///     next_position: &mut nx,
-    ///     next_velocity: &mut nv,
-    ///     scratch: &mut f,
-    /// };
-    /// assert!(GridSprings::new(1, 3, 1.0)?.fused_euler(&state, step));
-    /// // f = -((x - x_left) + (x - x_right)), a missing neighbour counting as the node itself
-    /// assert_eq!(nv, [[0.5], [0.5], [-1.0]]);
-    /// assert_eq!(nx, x);
-    /// let step = EulerStep {
-    ///     inv_mass: &inv_mass,
-    ///     dt: 0.5,
-    ///     symplectic: false,
-    ///     next_position: &mut nx,
-    ///     next_velocity: &mut nv,
-    ///     scratch: &mut f,
-    /// };
-    /// assert!(!Gravity::new([-1.0])?.fused_euler(&state, step)); // no fused step
-    /// # Ok::<(), Box<dyn std::error::Error>>(())
-    /// ```
-    fn fused_euler(&self, state: &State<'_, S, D>, step: EulerStep<'_, S, D>) -> bool {
-        let _ = (state, step);
-        false
+    /// The force's speed path, if it has one: how the kernel layer can evaluate it faster
+    /// than by accumulating it into a zeroed buffer, with the same values bit for bit
+    /// ([`Kernel`]; evaluated through [`Evaluate`]). The default, [`Kernel::None`], has none.
+    /// [`GridSprings`](crate::GridSprings), [`Gravity`] and [`Drag`] describe theirs, and tuples compose them: the
+    /// lattice first, then gravity and drag, is one fused pass.
+    fn kernel(&self) -> Kernel<'_, S, D> {
+        Kernel::None
     }
 
     /// The potential energy of the force at this state; zero for non-conservative forces (drag,
@@ -349,48 +236,106 @@ impl<S: Scalar, const D: usize> Force<S, D> for () {
     }
 }
 
-/// An Euler step for [`Force::fused_euler`] to compute together with the force: the new
-/// state `next_velocity = v + (dt w) f(x, v)` and `next_position = x + dt v` (with
-/// `symplectic`, `x + dt next_velocity`), component by component, each operation as the
-/// checked [`Scalar`] operation computes it.
+/// The evaluations of a force that the integrators use, derived from its
+/// [`kernel`](Force::kernel): every [`Force`] has them (a blanket implementation), and each
+/// gives the values, bit for bit, of [`accumulate`](Force::accumulate) into a zeroed buffer.
 ///
 /// # Examples
 ///
-/// See [`Force::fused_euler`].
-#[derive(Debug)]
-pub struct EulerStep<'a, S, const D: usize> {
-    /// Inverse masses, each repeated for the particle's `D` components.
-    pub inv_mass: &'a [[S; D]],
-    /// The time step.
-    pub dt: S,
-    /// Symplectic Euler (positions advanced with the new velocities) instead of Forward Euler.
-    pub symplectic: bool,
-    /// Receives the new positions.
-    pub next_position: &'a mut [[S; D]],
-    /// Receives the new velocities.
-    pub next_velocity: &'a mut [[S; D]],
-    /// Scratch memory, one vector per particle.
-    pub scratch: &'a mut [[S; D]],
+/// ```
+/// use motes::{Evaluate, Force, Gravity, GridSprings, State};
+/// let (x, v, m) = ([[0.0_f32], [1.0], [3.0]], [[0.0]; 3], [1.0, 2.0, 0.0]);
+/// let state = State { position: &x, velocity: &v, mass: &m };
+/// let forces = (GridSprings::new(1, 3, 1.0)?, Gravity::new([-1.0])?);
+/// let (mut assigned, mut accumulated) = ([[9.0]; 3], [[0.0]; 3]); // stale values are overwritten
+/// forces.assign(&state, &mut assigned)?;
+/// forces.accumulate(&state, &mut accumulated)?;
+/// assert_eq!(assigned, accumulated);
+/// assert_eq!(assigned, [[1.0 - 1.0], [1.0 - 2.0], [-2.0]]);
+/// let mut blocks = Vec::new();
+/// forces.assign_blocks(&state, &mut [[0.0]; 3], &mut |r, f| Ok(blocks.push((r, f.to_vec()))))?;
+/// assert_eq!(blocks, [(0..3, assigned.to_vec())]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub trait Evaluate<S: Scalar, const D: usize>: Force<S, D> {
+    /// Writes the force for every particle into `force` (same length as the state),
+    /// overwriting what it held.
+    ///
+    /// # Errors
+    ///
+    /// As [`Force::accumulate`]; `force` may then hold partial values.
+    #[inline]
+    fn assign(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+        match self.kernel() {
+            Kernel::Grid(grid, then) => grid.assign_then(state, force, &then),
+            Kernel::Custom(path) => path.write(state, force),
+            _ => {
+                force.fill([S::ZERO; D]);
+                self.accumulate(state, force)
+            }
+        }
+    }
+
+    /// The forces of [`assign`](Self::assign) handed out block by block while they are in
+    /// cache: `visit(range, forces)` is called for consecutive ranges of particles that cover
+    /// `0..n` in order (`n` the state's length), each with the final forces of its particles,
+    /// stored somewhere in the scratch buffer `force` (`n` vectors long).
+    /// `DynSystem` (feature `alloc`)'s Euler steps use each block's forces as soon as they
+    /// are computed. A lattice (alone or followed by gravity and drag) visits a few grid rows
+    /// at a time; other forces visit one block.
+    ///
+    /// # Errors
+    ///
+    /// As [`assign`](Self::assign), and the first error `visit` returns (which ends the
+    /// evaluation).
+    fn assign_blocks(
+        &self,
+        state: &State<'_, S, D>,
+        force: &mut [[S; D]],
+        visit: &mut BlockVisitor<'_, S, D>,
+    ) -> Result<(), StepError> {
+        match self.kernel() {
+            Kernel::Grid(grid, then) => grid.assign_rows(state, force, &then, visit),
+            Kernel::Custom(path) => path.write_blocks(state, force, visit),
+            _ => {
+                self.assign(state, force)?;
+                visit(0..force.len(), force)
+            }
+        }
+    }
+
+    /// Computes an Euler step together with the force, in one pass over the state, without
+    /// storing the forces. Returns `true` when it wrote every new position and velocity and
+    /// every operation succeeded with a finite result: then they are, bit for bit, what the
+    /// step computes from [`assign`](Self::assign)'s forces. Returns `false` when the force
+    /// has no fused step (a lattice has one, also followed by gravity and drag) or a check
+    /// failed or may have failed; the caller then takes the general path, which computes the
+    /// same values and the exact error, and must not use what this wrote.
+    fn fused_euler(&self, state: &State<'_, S, D>, step: EulerStep<'_, S, D>) -> bool {
+        if step.symplectic {
+            fused_euler::<S, D, Self, true>(self, state, step)
+        } else {
+            fused_euler::<S, D, Self, false>(self, state, step)
+        }
+    }
 }
 
-/// The visitor of [`Force::assign_blocks`]: called with each block's particle range and
-/// forces; an error ends the evaluation.
-///
-/// # Examples
-///
-/// ```
-/// use motes::{BlockVisitor, StepError};
-/// let mut total = 0.0;
-/// let visit: &mut BlockVisitor<'_, f32, 1> = &mut |_range, forces| {
-///     total += forces.iter().map(|f| f[0]).sum::<f32>();
-///     Ok::<(), StepError>(())
-/// };
-/// visit(0..2, &[[1.0], [2.5]])?;
-/// assert_eq!(total, 3.5);
-/// # Ok::<(), StepError>(())
-/// ```
-pub type BlockVisitor<'a, S, const D: usize> =
-    dyn FnMut(core::ops::Range<usize>, &[[S; D]]) -> Result<(), StepError> + 'a;
+/// [`Evaluate::fused_euler`] for a scheme known at compile time (`step.symplectic` must be
+/// `SYMPLECTIC`), as the Euler kernels call it: only that scheme's loops are compiled into
+/// their step.
+pub(crate) fn fused_euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SYMPLECTIC: bool>(
+    forces: &F,
+    state: &State<'_, S, D>,
+    step: EulerStep<'_, S, D>,
+) -> bool {
+    match forces.kernel() {
+        Kernel::Grid(grid, then) => grid.fused_step::<D, SYMPLECTIC>(state, step, &then),
+        Kernel::Custom(path) => path.euler(state, step),
+        _ => false,
+    }
+}
+
+impl<S: Scalar, const D: usize, F: Force<S, D> + ?Sized> Evaluate<S, D> for F {}
 
 /// Implements `Force` by delegating every method to `$inner` (an expression of `self`).
 macro_rules! delegate_force {
@@ -401,20 +346,8 @@ macro_rules! delegate_force {
         fn accumulate(&$self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
             $inner.accumulate(state, force)
         }
-        #[inline(always)]
-        fn assign(&$self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-            $inner.assign(state, force)
-        }
-        fn assign_blocks(
-            &$self,
-            state: &State<'_, S, D>,
-            force: &mut [[S; D]],
-            visit: &mut BlockVisitor<'_, S, D>,
-        ) -> Result<(), StepError> {
-            $inner.assign_blocks(state, force, visit)
-        }
-        fn fused_euler(&$self, state: &State<'_, S, D>, step: EulerStep<'_, S, D>) -> bool {
-            $inner.fused_euler(state, step)
+        fn kernel(&$self) -> Kernel<'_, S, D> {
+            $inner.kernel()
         }
         fn potential_energy(&$self, state: &State<'_, S, D>) -> Result<S, StepError> {
             $inner.potential_energy(state)
@@ -453,9 +386,17 @@ macro_rules! impl_tuple {
                 $(self.$idx.accumulate(state, force)?;)+
                 Ok(())
             }
-            fn assign(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-                $(if $idx == 0 { self.$idx.assign(state, force)? } else { self.$idx.accumulate(state, force)? })+
-                Ok(())
+            fn kernel(&self) -> Kernel<'_, S, D> {
+                let first = self.0.kernel();
+                let mut whole = Some(first);
+                $(if $idx > 0 {
+                    whole = whole.and_then(|k| k.then(self.$idx.kernel()));
+                })+
+                match (whole, first) {
+                    (Some(kernel), _) => kernel,
+                    (None, Kernel::Grid(..) | Kernel::Custom(_)) => Kernel::Custom(self),
+                    (None, _) => Kernel::None,
+                }
             }
             fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
                 let mut total = S::ZERO;
@@ -483,6 +424,15 @@ macro_rules! impl_tuple {
                 let profile = None;
                 $(let profile = DampingProfile::merge(profile, self.$idx.damping_profile());)+
                 profile
+            }
+        }
+
+        /// A tuple whose first element has a speed path the others do not compose with: the
+        /// first element's path, then the others accumulated.
+        impl<S: Scalar, const D: usize, $($name: Force<S, D>),+> SpeedPath<S, D> for ($($name,)+) {
+            fn write(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+                $(if $idx == 0 { self.$idx.assign(state, force)? } else { self.$idx.accumulate(state, force)? })+
+                Ok(())
             }
         }
     };
@@ -598,19 +548,6 @@ pub(crate) fn read<T: Copy>(items: &[T], i: usize) -> Result<T, StepError> {
     items.get(i).copied().ok_or(StepError::ParticleOutOfRange { particle: i })
 }
 
-/// Checks a force parameter: finite and not negative.
-pub(crate) fn non_negative<S: Scalar>(
-    value: S,
-    parameter: crate::Parameter,
-    index: Option<usize>,
-) -> Result<S, ConfigError> {
-    if value.is_finite() && value >= S::ZERO {
-        Ok(value)
-    } else {
-        Err(ConfigError::InvalidParameter { parameter, index })
-    }
-}
-
 /// Adds `value` to `rows[i]` when particle `i` is free (pinned rows are not degrees of freedom).
 pub(crate) fn add_row<S: Scalar>(rows: &mut [S], mass: &[S], i: usize, value: S) -> Result<(), StepError> {
     if read(mass, i)? != S::ZERO {
@@ -620,8 +557,4 @@ pub(crate) fn add_row<S: Scalar>(rows: &mut [S], mass: &[S], i: usize, value: S)
     Ok(())
 }
 
-/// The overflow error of particle `i`.
-#[inline(always)]
-pub(crate) const fn overflow(i: usize) -> StepError {
-    StepError::Overflow { particle: Some(i) }
-}
+pub(crate) use crate::vector::{half, non_negative, overflow};

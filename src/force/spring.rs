@@ -1,7 +1,7 @@
 //! Springs between two particles.
 
-use super::anchor::half;
 use super::{DampingProfile, Derivative, Element, State, add_row, non_negative, overflow, read, slot};
+use crate::vector::half;
 use crate::vector::{add, dot, scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 

@@ -2,7 +2,7 @@
 
 use super::{Integrator, NextState, Scheme, Workspace, buffers, evaluate, kick, kick_flagged, matrix_of, next_buffers};
 use crate::vector::{add_scaled, add_scaled_flagged, all_finite, finiteness_key, is_finite};
-use crate::{EulerStep, Force, Scalar, StepError};
+use crate::{EulerStep, Evaluate, Force, Scalar, StepError};
 
 /// Forward Euler, exactly as the seed writes it: both updates use the state at step `k`.
 ///
@@ -120,7 +120,7 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
 }
 
 /// [`euler`] into separate buffers: block by block as the force hands them out
-/// ([`Force::assign_blocks`]), one pass computes, checks and writes the new state into
+/// ([`Evaluate::assign_blocks`](crate::Evaluate::assign_blocks)), one pass computes, checks and writes the new state into
 /// `next_position` and `next_velocity` while the block's forces are in cache (the same
 /// operations on the same values, so bit-identical results), and nothing is copied back: the
 /// system swaps the buffers. On an error the current state has not been written.
@@ -129,8 +129,17 @@ pub(crate) fn euler_into<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, con
     forces: &F,
     dt: S,
 ) -> Result<(), StepError> {
-    let NextState { position, velocity, mass, inv_mass, inv_mass_components, next_position, next_velocity, scratch } =
-        next;
+    let NextState {
+        position,
+        velocity,
+        mass,
+        inv_mass,
+        inv_mass_components,
+        gravity_force,
+        next_position,
+        next_velocity,
+        scratch,
+    } = next;
     let n = position.len();
     let [f] = buffers::<S, D, 1>(scratch, n)?;
     let [next_position, next_velocity] = next_buffers(n, next_position, next_velocity)?;
@@ -140,13 +149,14 @@ pub(crate) fn euler_into<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, con
     if inv_mass_components.len() == n {
         let step = EulerStep {
             inv_mass: inv_mass_components,
+            gravity_force,
             dt,
             symplectic: SYMPLECTIC,
             next_position: &mut *next_position,
             next_velocity: &mut *next_velocity,
             scratch: &mut *f,
         };
-        if forces.fused_euler(&state, step) {
+        if crate::force::fused_euler::<S, D, F, SYMPLECTIC>(forces, &state, step) {
             return Ok(());
         }
     }

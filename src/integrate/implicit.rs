@@ -172,7 +172,7 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             halvings += 1;
             for (i, (vn, dv)) in vn.iter_mut().zip(dv.iter_mut()).enumerate() {
                 for (v, d) in vn.iter_mut().zip(dv.iter_mut()) {
-                    *d = crate::force::half(*d).ok_or(overflow(i))?;
+                    *d = crate::vector::half(*d).ok_or(overflow(i))?;
                     *v = v.checked_sub(*d).ok_or(overflow(i))?;
                 }
             }
@@ -199,7 +199,7 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
                 break;
             }
             for d in dv.iter_mut().flatten() {
-                *d = crate::force::half(*d).ok_or(none)?;
+                *d = crate::vector::half(*d).ok_or(none)?;
             }
         }
         if !fits {
@@ -418,7 +418,7 @@ fn largest<S: Scalar, const D: usize>(r: &[[S; D]]) -> Option<S> {
 fn shrunk<S: Scalar>(x: S, k: u32) -> Option<S> {
     let mut out = x;
     for _ in 0..k {
-        out = crate::force::half(out)?;
+        out = crate::vector::half(out)?;
     }
     Some(out)
 }
@@ -444,10 +444,10 @@ fn normalise<S: Scalar, const D: usize>(r: &mut [[S; D]]) -> Result<i32, StepErr
             largest = a;
         }
     }
-    let half = crate::force::half(S::ONE).ok_or(none)?;
+    let half = crate::vector::half(S::ONE).ok_or(none)?;
     let mut exponent = 0;
     while largest >= S::ONE && exponent > -126 {
-        largest = crate::force::half(largest).ok_or(none)?;
+        largest = crate::vector::half(largest).ok_or(none)?;
         exponent -= 1;
     }
     while largest < half && largest > S::ZERO && exponent < 126 {
@@ -464,7 +464,7 @@ fn rescale<S: Scalar, const D: usize>(r: &mut [[S; D]], exponent: i32) -> Result
     for _ in 0..exponent.unsigned_abs() {
         for (i, r) in r.iter_mut().enumerate() {
             for c in r {
-                *c = if exponent > 0 { c.checked_add(*c) } else { crate::force::half(*c) }.ok_or(overflow(i))?;
+                *c = if exponent > 0 { c.checked_add(*c) } else { crate::vector::half(*c) }.ok_or(overflow(i))?;
             }
         }
     }

@@ -27,7 +27,7 @@ pub use rk4::Rk4;
 pub use symplectic_euler::SymplecticEuler;
 pub use velocity_verlet::VelocityVerlet;
 
-use crate::{Force, Scalar, StepError};
+use crate::{Evaluate, Force, Scalar, StepError};
 
 /// The mutable state an integrator advances, plus its scratch memory. All per-particle slices
 /// have the same length `n`; `scratch` holds at least [`Integrator::SCRATCH`] buffers of `n`
@@ -47,7 +47,7 @@ pub struct Workspace<'a, S, const D: usize> {
 }
 
 /// The state an integrator reads and the buffers it writes the next state into, for systems
-/// that keep two copies of the state ([`DynSystem`](crate::DynSystem)). A step through
+/// that keep two copies of the state (`DynSystem` (feature `alloc`)). A step through
 /// [`Integrator::step_into`] writes every new position and velocity into `next_position` and
 /// `next_velocity` and never writes the current state; the system swaps the two copies when
 /// the step succeeds, so a step needs no pass that copies the new state back. All
@@ -65,6 +65,7 @@ pub struct Workspace<'a, S, const D: usize> {
 ///     mass: &m,
 ///     inv_mass: &w,
 ///     inv_mass_components: &[[0.5]],
+///     gravity_force: &[],
 ///     next_position: &mut nx,
 ///     next_velocity: &mut nv,
 ///     scratch: &mut scratch,
@@ -85,8 +86,11 @@ pub struct NextState<'a, S, const D: usize> {
     /// Inverse masses (zero for pinned particles).
     pub inv_mass: &'a [S],
     /// The same inverse masses, each repeated for the particle's `D` components (for
-    /// [`Force::fused_euler`]).
+    /// [`Evaluate::fused_euler`](crate::Evaluate::fused_euler)).
     pub inv_mass_components: &'a [[S; D]],
+    /// Every particle's `m g` for the gravity term of a force's fused step (see
+    /// [`EulerStep::gravity_force`](crate::EulerStep::gravity_force)), or empty.
+    pub gravity_force: &'a [[S; D]],
     /// Receives the new positions; its contents on entry are unspecified.
     pub next_position: &'a mut [[S; D]],
     /// Receives the new velocities; its contents on entry are unspecified.
@@ -165,7 +169,7 @@ pub trait Integrator<S: Scalar, const D: usize>: Scheme {
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError>;
 
     /// `true` when [`step_into`](Self::step_into) is the faster way to step a system that keeps
-    /// two copies of its state: [`DynSystem`](crate::DynSystem) then steps through it, and
+    /// two copies of its state: `DynSystem` (feature `alloc`) then steps through it, and
     /// otherwise in place through [`step`](Self::step). Both give bit-identical results.
     const WRITES_NEXT: bool = false;
 
@@ -225,7 +229,7 @@ pub(crate) fn buffers<'s, S, const D: usize, const COUNT: usize>(
     Ok(out)
 }
 
-/// Evaluates `forces` at (`x`, `v`) into `f` (overwritten, [`Force::assign`]).
+/// Evaluates `forces` at (`x`, `v`) into `f` (overwritten, [`Evaluate::assign`](crate::Evaluate::assign)).
 #[inline]
 pub(crate) fn evaluate<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     forces: &F,
@@ -246,7 +250,7 @@ pub(crate) fn axpy<S: Scalar, const D: usize>(x: [S; D], h: S, v: [S; D]) -> Opt
 /// `h / 2`.
 #[inline(always)]
 pub(crate) fn halve<S: Scalar>(h: S) -> Result<S, StepError> {
-    crate::force::half(h).ok_or(StepError::Overflow { particle: None })
+    crate::vector::half(h).ok_or(StepError::Overflow { particle: None })
 }
 
 /// Writes the new state (`nx`, `nv`) after checking that it is finite everywhere; on error
@@ -271,88 +275,5 @@ pub(crate) fn commit<S: Scalar, const D: usize>(
     Ok(())
 }
 
-/// `v + dt (w f)`, the velocity update of the Euler schemes and the stages of midpoint. In
-/// fixed point the acceleration `w f` first, then its increment: each product rounds once at
-/// the format's absolute resolution, so the increment's error does not depend on `dt`, while a
-/// coefficient `dt w` rounded to the format would carry an error relative to `dt` itself
-/// (Q16.16 holds `2^-10 / 3` with 6 significant bits). In floats `(dt w) f`: relative rounding
-/// makes both orders equally accurate, and the coefficient is one multiplication per particle
-/// instead of one per component.
-#[inline(always)]
-pub(crate) fn kick<S: Scalar, const D: usize>(v: [S; D], dt: S, w: S, f: [S; D]) -> Option<[S; D]> {
-    if S::IS_FIXED {
-        crate::vector::add_scaled(v, dt, crate::vector::scale(w, f)?)
-    } else {
-        crate::vector::add_scaled(v, dt.checked_mul(w)?, f)
-    }
-}
-
-/// [`kick`] with an overflow flag instead of an `Option`: `(value, false)` exactly when
-/// [`kick`] gives `Some(value)`; no branch.
-#[inline(always)]
-pub(crate) fn kick_flagged<S: Scalar, const D: usize>(v: [S; D], dt: S, w: S, f: [S; D]) -> ([S; D], bool) {
-    let mut out = v;
-    let mut overflow = false;
-    for (o, f) in out.iter_mut().zip(f) {
-        let (p, a) = increment_flagged(dt, w, f);
-        let (r, b) = o.overflowing_add(p);
-        overflow |= a | b;
-        *o = r;
-    }
-    (out, overflow)
-}
-
-/// One component of [`kick`]'s increment, `dt (w f)` in fixed point and `(dt w) f` in floats,
-/// with an overflow flag (in floats `dt w` is the same for every component of a particle, and
-/// the compiler computes it once).
-#[inline(always)]
-fn increment_flagged<S: Scalar>(dt: S, w: S, f: S) -> (S, bool) {
-    let (p, a, b) = if S::IS_FIXED {
-        let (acc, a) = w.overflowing_mul(f);
-        let (p, b) = dt.overflowing_mul(acc);
-        (p, a, b)
-    } else {
-        let (h, a) = dt.overflowing_mul(w);
-        let (p, b) = h.overflowing_mul(f);
-        (p, a, b)
-    };
-    (p, a | b)
-}
-
-/// One component of an Euler step with overflow flags: `(x', v', overflow)` for
-/// `v' = v + dt (w f)` (in the order of [`kick`]) and `x' = x + dt v` (`SYMPLECTIC`: `x + dt v'`), each operation as
-/// [`kick`] and [`vector::add_scaled`](crate::vector::add_scaled) compute it. Shared by the
-/// Euler kernels and the fused grid step, so that both compute the same bits.
-#[inline(always)]
-pub(crate) fn euler_component<S: Scalar, const SYMPLECTIC: bool>(x: S, v: S, w: S, f: S, dt: S) -> (S, S, bool) {
-    let (p, a) = increment_flagged(dt, w, f);
-    let (nv, c) = v.overflowing_add(p);
-    let (q, d) = dt.overflowing_mul(if SYMPLECTIC { nv } else { v });
-    let (nx, e) = x.overflowing_add(q);
-    (nx, nv, a | c | d | e)
-}
-
-/// [`euler_component`] over flat components, with the finiteness key maximum and the overflow
-/// flag of the new values.
-#[inline(always)]
-pub(crate) fn euler_span<S: Scalar, const SYMPLECTIC: bool>(
-    (x, v, w, f): (&[S], &[S], &[S], &[S]),
-    (nx, nv): (&mut [S], &mut [S]),
-    dt: S,
-) -> (u32, bool) {
-    let (mut key, mut overflow) = (0, false);
-    let out = nx.iter_mut().zip(nv.iter_mut());
-    for ((ox, ov), (((&x, &v), &w), &f)) in out.zip(x.iter().zip(v).zip(w).zip(f)) {
-        let (a, b, o) = euler_component::<S, SYMPLECTIC>(x, v, w, f, dt);
-        key = key.max(a.finiteness_key()).max(b.finiteness_key());
-        overflow |= o;
-        (*ox, *ov) = (a, b);
-    }
-    (key, overflow)
-}
-
-/// The overflow error of particle `i`.
-#[inline(always)]
-pub(crate) const fn overflow(i: usize) -> StepError {
-    StepError::Overflow { particle: Some(i) }
-}
+pub(crate) use crate::kernel::{kick, kick_flagged};
+pub(crate) use crate::vector::overflow;
