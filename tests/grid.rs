@@ -586,6 +586,36 @@ fn blocks_that_skip_particles_are_an_error() {
     assert_eq!(sys.velocities(), &[[2.0]; 4]);
 }
 
+/// Per-particle 3D vectors.
+type Vectors<S> = Vec<[S; 3]>;
+
+/// The Euler step from forces `f` and per-component inverse masses `w`, component by
+/// component: `v + dt (w f)` (the acceleration first in fixed point, `(dt w) f` in floats),
+/// `x + dt v` (symplectic: with the new `v`).
+fn euler_reference<S: Scalar>(
+    x: &[[S; 3]],
+    v: &[[S; 3]],
+    w: &[[S; 3]],
+    f: &[[S; 3]],
+    dt: S,
+    symplectic: bool,
+) -> (Vectors<S>, Vectors<S>) {
+    let (mut want_x, mut want_v) = (x.to_vec(), v.to_vec());
+    for i in 0..x.len() {
+        for d in 0..3 {
+            let p = if S::IS_FIXED {
+                dt.checked_mul(w[i][d].checked_mul(f[i][d]).unwrap()).unwrap()
+            } else {
+                dt.checked_mul(w[i][d]).unwrap().checked_mul(f[i][d]).unwrap()
+            };
+            want_v[i][d] = v[i][d].checked_add(p).unwrap();
+            let s = if symplectic { want_v[i][d] } else { v[i][d] };
+            want_x[i][d] = x[i][d].checked_add(dt.checked_mul(s).unwrap()).unwrap();
+        }
+    }
+    (want_x, want_v)
+}
+
 /// The grid's fused Euler step returns `true` on ordinary states and writes the bits of the
 /// step from `assign`'s forces, for every shape (one column has no fused step) and offset, both
 /// schemes; on a state where an operation overflows it returns `false`.
@@ -605,20 +635,7 @@ fn fused_euler_is_the_step<S: Scalar>((): ()) {
                     .collect();
                 let mut f = vec![[S::ZERO; 3]; x.len()];
                 grid.assign(&state, &mut f).unwrap();
-                let (mut want_x, mut want_v) = (x.clone(), v.clone());
-                for i in 0..x.len() {
-                    for d in 0..3 {
-                        // v + dt (w f): the acceleration first in fixed point, (dt w) f in floats
-                        let p = if S::IS_FIXED {
-                            dt.checked_mul(w[i][d].checked_mul(f[i][d]).unwrap()).unwrap()
-                        } else {
-                            dt.checked_mul(w[i][d]).unwrap().checked_mul(f[i][d]).unwrap()
-                        };
-                        want_v[i][d] = v[i][d].checked_add(p).unwrap();
-                        let s = if symplectic { want_v[i][d] } else { v[i][d] };
-                        want_x[i][d] = x[i][d].checked_add(dt.checked_mul(s).unwrap()).unwrap();
-                    }
-                }
+                let (want_x, want_v) = euler_reference(&x, &v, &w, &f, dt, symplectic);
                 let (mut nx, mut nv, mut scratch) = (vec![[S::ONE; 3]; x.len()], vec![[S::ONE; 3]; x.len()], f.clone());
                 let step = motes::EulerStep {
                     inv_mass: &w,
@@ -709,19 +726,7 @@ fn fused_terms_are_the_step<S: Scalar>((): ()) {
             assert!(!forces.fused_euler(&state, step));
         }
         for symplectic in [false, true] {
-            let (mut want_x, mut want_v) = (x.clone(), v.clone());
-            for i in 0..x.len() {
-                for d in 0..3 {
-                    let p = if S::IS_FIXED {
-                        dt.checked_mul(w[i][d].checked_mul(f[i][d]).unwrap()).unwrap()
-                    } else {
-                        dt.checked_mul(w[i][d]).unwrap().checked_mul(f[i][d]).unwrap()
-                    };
-                    want_v[i][d] = v[i][d].checked_add(p).unwrap();
-                    let s = if symplectic { want_v[i][d] } else { v[i][d] };
-                    want_x[i][d] = x[i][d].checked_add(dt.checked_mul(s).unwrap()).unwrap();
-                }
-            }
+            let (want_x, want_v) = euler_reference(&x, &v, &w, &f, dt, symplectic);
             let (mut nx, mut nv, mut scratch) = (vec![[S::ONE; 3]; x.len()], vec![[S::ONE; 3]; x.len()], f.clone());
             let step = motes::EulerStep {
                 inv_mass: &w,
