@@ -77,6 +77,7 @@ pub mod prelude {
 #[cfg(feature = "alloc")]
 mod aligned;
 mod analytic;
+mod cloth;
 mod diagnostics;
 #[cfg(feature = "alloc")]
 mod dyn_system;
@@ -94,6 +95,7 @@ mod system;
 mod vector;
 
 pub use analytic::{DampedOscillator, OscillatorState, Regime};
+pub use cloth::{Cloth, Links, Pin};
 pub use diagnostics::Diagnostics;
 #[cfg(feature = "alloc")]
 pub use dyn_system::DynSystem;

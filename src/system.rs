@@ -280,7 +280,83 @@ impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize> System<S, F, N, 
     }
 }
 
+impl<S: Scalar, F, const N: usize, const D: usize, const K: usize> System<S, F, N, D, K> {
+    /// A system whose particles are all pinned at the origin, at rest, with the forces `forces`
+    /// (not yet validated): a `const` to place in a `static` and fill in place with
+    /// [`fill`](Self::fill), so that no copy of the system is ever on the stack (a system
+    /// returned through `Result` is: a 4 KB system gave `main` a 20 KB frame on a Cortex-M0).
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use motes::{Gravity, Particle, System};
+    /// let mut sys: System<f32, Gravity<f32, 2>, 3, 2> = System::empty(Gravity::zero());
+    /// assert!(sys.is_pinned(2));
+    /// sys.fill(|i| Particle::free([i as f32, 0.0], [0.0; 2], 1.0))?;
+    /// *sys.forces_mut() = Gravity::new([0.0, -9.75])?;
+    /// assert_eq!(sys.position(2), Some([2.0, 0.0]));
+    /// # Ok::<(), motes::ConfigError>(())
+    /// ```
+    #[must_use]
+    pub const fn empty(forces: F) -> Self {
+        const { assert!(D >= 1, "a system needs at least one dimension") };
+        const { assert!(K >= 1, "a system needs at least one scratch buffer") };
+        Self {
+            position: [[S::ZERO; D]; N],
+            velocity: [[S::ZERO; D]; N],
+            mass: [S::ZERO; N],
+            inv_mass: [S::ZERO; N],
+            forces,
+            scratch: [[[S::ZERO; D]; N]; K],
+        }
+    }
+}
+
 impl<S: Scalar, F: Force<S, D>, const N: usize, const D: usize, const K: usize> System<S, F, N, D, K> {
+    /// Sets every particle in place, `particle(i)` for `i` in `0..N`, after validating them
+    /// and the forces as [`new`](System::new) does: the in-place counterpart of `new` for a
+    /// system made with [`empty`](Self::empty) (or any system). `particle` is called twice per
+    /// index (once to validate, once to write) and must return the same particle both times.
+    /// The scratch buffers are left as they are.
+    ///
+    /// # Errors
+    ///
+    /// The first error of `particle`, of a particle's validation (with its index) or of the
+    /// forces' validation; nothing changes then.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use motes::{ConfigError, Particle, Spring, System};
+    /// let mut sys: System<f32, [Spring<f32>; 1], 2, 1> = System::empty([Spring::placeholder()]);
+    /// let at = |i: usize| Particle::free([i as f32], [0.0], 1.0);
+    /// // the placeholder spring is still there: rejected, nothing changes
+    /// assert_eq!(sys.fill(at), Err(ConfigError::SelfSpring { particle: 0 }));
+    /// assert!(sys.is_pinned(1));
+    /// sys.forces_mut()[0] = Spring::new(0, 1, 2.0)?;
+    /// sys.fill(at)?;
+    /// assert_eq!(sys.mass(1), Some(1.0));
+    /// # Ok::<(), ConfigError>(())
+    /// ```
+    pub fn fill(
+        &mut self,
+        mut particle: impl FnMut(usize) -> Result<Particle<S, D>, ConfigError>,
+    ) -> Result<(), ConfigError> {
+        self.forces.validate(N)?;
+        for i in 0..N {
+            let p = particle(i)?;
+            check_state(&p.position, &p.velocity).map_err(|e| at_index(e, i))?;
+            inverse_mass(p.mass, i)?;
+        }
+        let slots = self.position.iter_mut().zip(self.velocity.iter_mut()).zip(self.mass.iter_mut());
+        for (i, (((x, v), m), w)) in slots.zip(self.inv_mass.iter_mut()).enumerate() {
+            let p = particle(i)?;
+            *w = inverse_mass(p.mass, i)?;
+            (*x, *v, *m) = (p.position, p.velocity, p.mass);
+        }
+        Ok(())
+    }
+
     /// Builds a system with `K` scratch buffers directly, from borrowed particles (no
     /// intermediate copies of the particles or of the system: what a small-RAM target wants),
     /// validating as [`new`](System::new) does.

@@ -31,6 +31,19 @@ impl<S: Scalar> Drag<S> {
     pub fn new(c: S) -> Result<Self, ConfigError> {
         Ok(Self { coefficient: non_negative(c, Parameter::Drag, None)? })
     }
+    /// No drag (`c = 0`), a constant for systems built in place.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// const NONE: motes::Drag<f32> = motes::Drag::zero();
+    /// assert_eq!(NONE.coefficient(), 0.0);
+    /// ```
+    #[must_use]
+    pub const fn zero() -> Self {
+        Self { coefficient: S::ZERO }
+    }
+
     /// The coefficient `c`.
     #[must_use]
     pub const fn coefficient(&self) -> S {

@@ -36,6 +36,20 @@ impl<S: Scalar, const D: usize> Gravity<S, D> {
             Err(ConfigError::InvalidParameter { parameter: Parameter::Gravity, index: None })
         }
     }
+    /// No gravity (`g = 0`), a constant for systems built in place; set the real value with
+    /// [`new`](Self::new) later.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// const NONE: motes::Gravity<f32, 3> = motes::Gravity::zero();
+    /// assert_eq!(NONE.acceleration(), [0.0; 3]);
+    /// ```
+    #[must_use]
+    pub const fn zero() -> Self {
+        Self { acceleration: [S::ZERO; D] }
+    }
+
     /// The acceleration `g`.
     #[must_use]
     pub const fn acceleration(&self) -> [S; D] {

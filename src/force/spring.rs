@@ -71,6 +71,23 @@ impl<S: Scalar> Spring<S> {
         })
     }
 
+    /// A placeholder to be overwritten in place: particle 0 to itself, zero stiffness and
+    /// damping. Validation rejects it ([`ConfigError::SelfSpring`]), so a system whose spring
+    /// list still holds one cannot be built or filled ([`System::fill`](crate::System::fill)).
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use motes::{Force, Spring};
+    /// const NONE: Spring<f32> = Spring::placeholder();
+    /// let springs = [NONE; 4];
+    /// assert!(Force::<f32, 3>::validate(&springs, 2).is_err());
+    /// ```
+    #[must_use]
+    pub const fn placeholder() -> Self {
+        Self { a: 0, b: 0, stiffness: S::ZERO, rest_length: S::ZERO, damping: S::ZERO, axial_damping: S::ZERO }
+    }
+
     /// Sets the rest length `L`.
     ///
     /// # Errors
@@ -188,6 +205,10 @@ impl<S: Scalar> Spring<S> {
 
 impl<S: Scalar, const D: usize> Element<S, D> for Spring<S> {
     fn validate(&self, particles: usize) -> Result<(), ConfigError> {
+        if self.a == self.b {
+            // only a placeholder can be one: `new` rejects it
+            return Err(ConfigError::SelfSpring { particle: self.a });
+        }
         for p in [self.a, self.b] {
             if p >= particles {
                 return Err(ConfigError::ParticleOutOfRange { particle: p, len: particles });
