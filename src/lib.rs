@@ -51,6 +51,37 @@ pub use fixed;
 /// [`Force`]s whatever `heapless` version the application itself uses.
 pub use heapless;
 
+/// The value of a `Result` computed at compile time: `constant!(Drag::new_const(0.5))`. An
+/// `Err` is a compile error (the expression is evaluated in a `const` block, so this never
+/// panics at run time). For the `const fn` constructors of the float scalars
+/// (`Drag::new_const`, `Gravity::new_const`, `Spring::new_const`); for fixed point, build
+/// parameters with `I16F16::lit("0.5")` (a `const fn` too) and the fallible constructors.
+///
+/// # Examples
+///
+/// ```
+/// use motes::{Drag, Spring, constant};
+/// const SPRINGS: [Spring<f32>; 2] =
+///     [constant!(Spring::<f32>::new_const(0, 1, 40.0, 0.1, 0.2)), constant!(Spring::<f32>::new_const(1, 2, 40.0, 0.1, 0.2))];
+/// let drag = constant!(Drag::<f64>::new_const(0.25));
+/// assert_eq!((SPRINGS[1].particles(), drag.coefficient()), ((1, 2), 0.25));
+/// ```
+///
+/// ```compile_fail
+/// let drag = motes::constant!(motes::Drag::<f32>::new_const(-1.0)); // negative: does not build
+/// ```
+#[macro_export]
+macro_rules! constant {
+    ($e:expr) => {
+        const {
+            match $e {
+                Ok(value) => value,
+                Err(_) => panic!(concat!("invalid motes parameter: ", stringify!($e))),
+            }
+        }
+    };
+}
+
 /// The names most programs use: `use motes::prelude::*;`.
 ///
 /// # Examples

@@ -196,3 +196,23 @@ fn messages_are_clear() {
         assert_eq!(err.to_string(), text);
     }
 }
+
+/// The `const` constructors of the float scalars accept and reject exactly what the fallible
+/// ones do, with the same errors.
+#[test]
+fn const_constructors_agree_with_new() {
+    let values = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -1.0, -0.0, 0.0, 0.5, 1e300];
+    for &c in &values {
+        assert_eq!(motes::Drag::<f64>::new_const(c), motes::Drag::new(c));
+        assert_eq!(motes::Drag::<f32>::new_const(c as f32), motes::Drag::new(c as f32));
+        assert_eq!(motes::Gravity::<f64, 2>::new_const([0.0, c]), motes::Gravity::new([0.0, c]));
+        for &l in &values {
+            for (a, b) in [(0, 1), (2, 2)] {
+                let by_new = motes::Spring::new(a, b, c)
+                    .and_then(|s| s.with_rest_length(l))
+                    .and_then(|s| s.with_damping(0.5 * l.abs()));
+                assert_eq!(motes::Spring::<f64>::new_const(a, b, c, l, 0.5 * l.abs()), by_new, "{a} {b} {c} {l}");
+            }
+        }
+    }
+}

@@ -90,3 +90,32 @@ impl<S: Scalar, const D: usize> Force<S, D> for Drag<S> {
         (self.coefficient > S::ZERO).then(DampingProfile::unpaired)
     }
 }
+
+/// `const` constructors for the float scalars (see [`constant!`](crate::constant)).
+macro_rules! drag_const {
+    ($($t:ty),*) => {$(
+        impl Drag<$t> {
+            /// [`new`](Self::new) as a `const fn`: in a `const` item or through
+            /// [`constant!`](crate::constant), an invalid `c` is a compile error.
+            ///
+            /// # Errors
+            ///
+            /// As [`new`](Self::new).
+            ///
+            /// # Examples
+            ///
+            /// ```
+            #[doc = concat!("const DRAG: motes::Drag<", stringify!($t), "> = motes::constant!(motes::Drag::<", stringify!($t), ">::new_const(0.5));")]
+            /// assert_eq!(DRAG.coefficient(), 0.5);
+            /// ```
+            pub const fn new_const(c: $t) -> Result<Self, ConfigError> {
+                if c.is_finite() && c >= 0.0 {
+                    Ok(Self { coefficient: c })
+                } else {
+                    Err(ConfigError::InvalidParameter { parameter: Parameter::Drag, index: None })
+                }
+            }
+        }
+    )*};
+}
+drag_const!(f32, f64);

@@ -76,3 +76,35 @@ impl<S: Scalar, const D: usize> Force<S, D> for Gravity<S, D> {
         Ok(u)
     }
 }
+
+/// `const` constructors for the float scalars (see [`constant!`](crate::constant)).
+macro_rules! gravity_const {
+    ($($t:ty),*) => {$(
+        impl<const D: usize> Gravity<$t, D> {
+            /// [`new`](Self::new) as a `const fn`: in a `const` item or through
+            /// [`constant!`](crate::constant), a non-finite `g` is a compile error.
+            ///
+            /// # Errors
+            ///
+            /// As [`new`](Self::new).
+            ///
+            /// # Examples
+            ///
+            /// ```
+            #[doc = concat!("const G: motes::Gravity<", stringify!($t), ", 2> = motes::constant!(motes::Gravity::<", stringify!($t), ", 2>::new_const([0.0, -9.81]));")]
+            /// assert_eq!(G.acceleration(), [0.0, -9.81]);
+            /// ```
+            pub const fn new_const(g: [$t; D]) -> Result<Self, ConfigError> {
+                let mut i = 0;
+                while i < D {
+                    if !g[i].is_finite() {
+                        return Err(ConfigError::InvalidParameter { parameter: Parameter::Gravity, index: None });
+                    }
+                    i += 1;
+                }
+                Ok(Self { acceleration: g })
+            }
+        }
+    )*};
+}
+gravity_const!(f32, f64);

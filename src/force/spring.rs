@@ -293,3 +293,42 @@ impl<S: Scalar, const D: usize> Element<S, D> for Spring<S> {
         DampingProfile::merge(axial, DampingProfile::merge(across, unstiff))
     }
 }
+
+/// `const` constructors for the float scalars (see [`constant!`](crate::constant)).
+macro_rules! spring_const {
+    ($($t:ty),*) => {$(
+        impl Spring<$t> {
+            /// [`new`](Self::new) with rest length `rest_length` and damping `damping`, as a
+            /// `const fn`: in a `const` item or through [`constant!`](crate::constant), an
+            /// invalid parameter is a compile error.
+            ///
+            /// # Errors
+            ///
+            /// As [`new`](Self::new), [`with_rest_length`](Self::with_rest_length) and
+            /// [`with_damping`](Self::with_damping).
+            ///
+            /// # Examples
+            ///
+            /// ```
+            #[doc = concat!("const S: motes::Spring<", stringify!($t), "> = motes::constant!(motes::Spring::<", stringify!($t), ">::new_const(0, 1, 40.0, 0.1, 0.5));")]
+            /// assert_eq!((S.particles(), S.rest_length(), S.damping()), ((0, 1), 0.1, 0.5));
+            /// ```
+            pub const fn new_const(a: usize, b: usize, k: $t, rest_length: $t, damping: $t) -> Result<Self, ConfigError> {
+                if a == b {
+                    return Err(ConfigError::SelfSpring { particle: a });
+                }
+                let checks = [(k, Parameter::Stiffness), (rest_length, Parameter::RestLength), (damping, Parameter::Damping)];
+                let mut i = 0;
+                while i < checks.len() {
+                    let (value, parameter) = checks[i];
+                    if !(value.is_finite() && value >= 0.0) {
+                        return Err(ConfigError::InvalidParameter { parameter, index: None });
+                    }
+                    i += 1;
+                }
+                Ok(Self { a, b, stiffness: k, rest_length, damping, axial_damping: 0.0 })
+            }
+        }
+    )*};
+}
+spring_const!(f32, f64);
