@@ -12,7 +12,7 @@
 //! ```
 //! use motes::{AnchorSpring, DampedOscillator, ForwardEuler, Particle, System};
 //!
-//! // One particle on the seed's spring f = -k (x - x0) - b v.
+//! // One particle on a damped Hookean spring to the origin, f = -k (x - x0) - b v.
 //! let (m, k, b) = (1.0_f64, 4.0, 0.4);
 //! let spring = AnchorSpring::new(0, [0.0], k, b)?;
 //! let mut sys = System::new([Particle::free([1.0], [0.0], m)?], [spring])?;

@@ -1,11 +1,11 @@
-//! The seed's Hookean spring from one particle to a fixed point.
+//! A damped Hookean spring from one particle to a fixed point.
 
 use super::{DampingProfile, Derivative, Element, State, add_row, non_negative, overflow, read, slot};
 use crate::vector::half;
 use crate::vector::{add, dot, scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
-/// The seed's spring on one particle: `f = -k (x - x0) - b v`, with `x0` a fixed anchor point.
+/// A damped Hookean spring on one particle: `f = -k (x - x0) - b v`, with `x0` a fixed anchor point.
 ///
 /// Lists of anchor springs (slices, arrays, `heapless::Vec`, `Vec`) are forces.
 ///

@@ -11,7 +11,7 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 ///
 /// ```text
 /// f_a = -k (l - L) d / l        stiffness (L = 0: simply -k d, no square root)
-///       - b u                   isotropic relative-velocity damping (the seed's demos)
+///       - b u                   isotropic relative-velocity damping
 ///       - c (u . d / d . d) d   damping along the spring axis only
 /// ```
 ///

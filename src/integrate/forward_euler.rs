@@ -4,7 +4,7 @@ use super::{Integrator, NextState, Scheme, Workspace, buffers, evaluate, kick, k
 use crate::vector::{add_scaled, add_scaled_flagged, all_finite, finiteness_key, is_finite};
 use crate::{EulerStep, Evaluate, Force, Scalar, StepError};
 
-/// Forward Euler, exactly as the seed writes it: both updates use the state at step `k`.
+/// Forward Euler, the left-rectangle rule: both updates use the state at step `k`.
 ///
 /// ```text
 /// x_{k+1} = x_k + dt v_k

@@ -6,7 +6,7 @@ use crate::vector::{non_negative, overflow};
 use crate::{ConfigError, Parameter, Scalar, State, StepError};
 
 /// Zero-rest-length damped springs between the 4-neighbours of a `rows` x `cols` grid of
-/// particles, the seed's lattice mesh, without a stored spring list.
+/// particles (a lattice mesh), without a stored spring list.
 ///
 /// Node `(i, j)` is particle `offset + i * cols + j` (row-major). Every pair of horizontal or
 /// vertical neighbours is joined by a spring of stiffness `k` and isotropic relative-velocity
