@@ -221,9 +221,9 @@ impl<S: Scalar> Cloth<S> {
             written += 1;
             Ok(())
         };
-        for r in 0..rows {
-            for c in 0..cols {
-                if self.links.structural {
+        if self.links.structural {
+            for r in 0..rows {
+                for c in 0..cols {
                     if c + 1 < cols {
                         put(node(r, c), node(r, c + 1), self.spacing)?;
                     }
@@ -233,17 +233,17 @@ impl<S: Scalar> Cloth<S> {
                 }
             }
         }
-        for r in 0..rows.saturating_sub(1) {
-            for c in 0..cols.saturating_sub(1) {
-                if self.links.shear {
+        if self.links.shear {
+            for r in 0..rows.saturating_sub(1) {
+                for c in 0..cols.saturating_sub(1) {
                     put(node(r, c), node(r + 1, c + 1), diagonal)?;
                     put(node(r, c + 1), node(r + 1, c), diagonal)?;
                 }
             }
         }
-        for r in 0..rows {
-            for c in 0..cols {
-                if self.links.bend {
+        if self.links.bend {
+            for r in 0..rows {
+                for c in 0..cols {
                     if c + 2 < cols {
                         put(node(r, c), node(r, c + 2), double)?;
                     }

@@ -1,7 +1,7 @@
 //! The 4-neighbour lattice's stencil: its force written over a buffer, block by block, and
 //! fused with an Euler step and per-particle terms.
 
-use super::{BlockVisitor, EulerStep, Pointwise, euler_component, euler_span, has_gravity, terms};
+use super::{BlockVisitor, EulerStep, FusedTerms, Pointwise, euler_component, euler_span, terms};
 use crate::vector::{non_negative, overflow};
 use crate::{ConfigError, Parameter, Scalar, State, StepError};
 
@@ -255,7 +255,7 @@ impl<S: Scalar> GridSprings<S> {
                 && let (Some(v), Some(vl), Some(vn), Some(vu), Some(vd)) = (vc, vl, vn, vu, vd)
             {
                 let row = Row { kx, bv, x, v, xu, vu, xd, vd, first: self.offset + first * self.cols };
-                overflow |= row.flagged::<{ super::NO_TERMS }>(o, 0, inner, (xl, vl), (xn, vn), S::ZERO);
+                overflow |= row.flagged::<false>(o, 0, inner, (xl, vl), (xn, vn), S::ZERO);
             } else {
                 return true;
             }
@@ -266,11 +266,11 @@ impl<S: Scalar> GridSprings<S> {
             let row = self.row(kx, bv, x, v, i, (xr, vr));
             let last = width - D;
             let from = |at: usize| (xr.get(at..).unwrap_or(&[]), vr.get(at..).unwrap_or(&[]));
-            overflow |= row.flagged::<{ super::NO_TERMS }>(out_row, 0, D, (xr, vr), from(D), S::ZERO);
+            overflow |= row.flagged::<false>(out_row, 0, D, (xr, vr), from(D), S::ZERO);
             if i == 0 || i + 1 == self.rows {
-                overflow |= row.flagged::<{ super::NO_TERMS }>(out_row, D, last - D, (xr, vr), from(2 * D), S::ZERO);
+                overflow |= row.flagged::<false>(out_row, D, last - D, (xr, vr), from(2 * D), S::ZERO);
             }
-            overflow |= row.flagged::<{ super::NO_TERMS }>(out_row, last, D, from(last - D), from(last), S::ZERO);
+            overflow |= row.flagged::<false>(out_row, last, D, from(last - D), from(last), S::ZERO);
         }
         overflow
     }
@@ -319,11 +319,10 @@ impl<S: Scalar> GridSprings<S> {
         let failure = StepError::Overflow { particle: None };
         let mut visit = |range: core::ops::Range<usize>, block: &mut [[S; D]]| {
             if *then != Pointwise::NONE {
-                let part = |s| state_part(s, range.clone());
                 let sub = State {
-                    position: part(state.position),
-                    velocity: part(state.velocity),
-                    mass: mass_part(state.mass, range.clone()),
+                    position: part(state.position, range.clone()),
+                    velocity: part(state.velocity, range.clone()),
+                    mass: part(state.mass, range.clone()),
                 };
                 if sub.velocity.len() != block.len()
                     || sub.mass.len() != block.len()
@@ -376,16 +375,13 @@ impl<S: Scalar> GridSprings<S> {
         if step.symplectic != SYMPLECTIC {
             return false;
         }
-        // Two compiled loops per scheme, no terms and gravity-then-drag: every further variant
-        // inlined into the Euler step cost each variant's loop about 4 instructions per
-        // particle (x86-64, f32: the lattice with gravity and drag 25.7 instead of 22.7). An
-        // absent term is exact as zero there: `m g = 0` adds nothing and `0 v` subtracts
-        // nothing from a force that is never -0 (`0 - t` in floats is +0 for t = +-0), in
-        // fixed point exactly. Drag before gravity is not fused.
-        match then.parts() {
-            (super::NO_TERMS, _) => self.fused::<D, SYMPLECTIC, { super::NO_TERMS }>(state, step, S::ZERO),
-            (super::DRAG_GRAVITY, _) => false,
-            (_, c) => self.fused::<D, SYMPLECTIC, { super::GRAVITY_DRAG }>(state, step, c),
+        // Two compiled loops per scheme (see `Pointwise::fused`): every further variant inlined
+        // into the Euler step cost each variant's loop about 4 instructions per particle
+        // (x86-64, f32: the lattice with gravity and drag 25.7 instead of 22.7).
+        match then.fused() {
+            FusedTerms::None => self.fused::<D, SYMPLECTIC, false>(state, step, S::ZERO),
+            FusedTerms::GravityThenDrag(c) => self.fused::<D, SYMPLECTIC, true>(state, step, c),
+            FusedTerms::Unfused => false,
         }
     }
 
@@ -397,7 +393,7 @@ impl<S: Scalar> GridSprings<S> {
     /// loops add the step's `gravity_force`. `false` on any flag (also a false alarm of the
     /// span's wrong end values) and with gravity but no `gravity_force`.
     #[inline(always)]
-    fn fused<const D: usize, const SYMPLECTIC: bool, const TERMS: u8>(
+    fn fused<const D: usize, const SYMPLECTIC: bool, const TERMS: bool>(
         &self,
         state: &State<'_, S, D>,
         step: EulerStep<'_, S, D>,
@@ -417,7 +413,7 @@ impl<S: Scalar> GridSprings<S> {
         if self.cols < 2 || range.end > n || lengths.iter().any(|&l| l < n) {
             return false;
         }
-        if has_gravity(TERMS) && gravity_force.len() < n {
+        if TERMS && gravity_force.len() < n {
             return false;
         }
         let (mut key, mut overflow) = (0, false);
@@ -425,20 +421,20 @@ impl<S: Scalar> GridSprings<S> {
         let (x, v) = (state.position.as_flattened(), state.velocity.as_flattened());
         let w = inv_mass.as_flattened();
         // `m g` (only read with a gravity term; otherwise any slice of the same length).
-        let gm = if has_gravity(TERMS) { gravity_force.as_flattened() } else { w };
+        let gm = if TERMS { gravity_force.as_flattened() } else { w };
         let (nx, nv, f) =
             (next_position.as_flattened_mut(), next_velocity.as_flattened_mut(), scratch.as_flattened_mut());
         // Outside the grid: zero forces, then the terms.
         for r in [0..a, b..total] {
             let fr = f.get_mut(r.clone()).unwrap_or(&mut []);
-            if TERMS == super::NO_TERMS {
-                fr.fill(S::ZERO);
-            } else {
+            if TERMS {
                 for (o, (&vc, &gm)) in fr.iter_mut().zip(part(v, r.clone()).iter().zip(part(gm, r.clone()))) {
                     let (t, flag) = terms::<S, TERMS>(S::ZERO, gm, c, vc);
                     overflow |= flag;
                     *o = t;
                 }
+            } else {
+                fr.fill(S::ZERO);
             }
             let parts = (part(x, r.clone()), part(v, r.clone()), part(w, r.clone()), &*fr);
             let (k, o) = euler_span::<S, SYMPLECTIC>(parts, (part_mut(nx, r.clone()), part_mut(nv, r)), dt);
@@ -472,7 +468,7 @@ impl<S: Scalar> GridSprings<S> {
         for &i in edge_rows.get(..self.rows.min(2)).unwrap_or(&[]) {
             let r = i * width..(i + 1) * width;
             let (xr, vr, fr) = (part(xg, r.clone()), part(vg, r.clone()), part_mut(fg, r.clone()));
-            if has_gravity(TERMS) {
+            if TERMS {
                 // the row's `m g`, which the stencil below reads and overwrites with the force
                 fr.iter_mut().zip(part(gg, r.clone())).for_each(|(o, &g)| *o = g);
             }
@@ -525,7 +521,7 @@ impl<S: Scalar> Node<'_, S> {
     /// the missing neighbour is the node itself, as in [`differences`]), written to `nx`, `nv`;
     /// the finiteness key maximum and overflow flag, `None` if out of range (never).
     #[inline(always)]
-    fn euler<const D: usize, const SYMPLECTIC: bool, const TERMS: u8>(
+    fn euler<const D: usize, const SYMPLECTIC: bool, const TERMS: bool>(
         &self,
         at: usize,
         side: usize,
@@ -537,7 +533,7 @@ impl<S: Scalar> Node<'_, S> {
         let (xc, xs, xu, xd) = (chunk(self.x, at)?, chunk(self.x, side)?, chunk(self.x, up)?, chunk(self.x, down)?);
         let (vc, vs, vu, vd) = (chunk(self.v, at)?, chunk(self.v, side)?, chunk(self.v, up)?, chunk(self.v, down)?);
         let w = chunk(self.w, at)?;
-        let gm = if has_gravity(TERMS) { chunk(self.g, at)? } else { [S::ZERO; D] };
+        let gm = if TERMS { chunk(self.g, at)? } else { [S::ZERO; D] };
         let nx = nx.get_mut(at..).and_then(|t| t.first_chunk_mut::<D>())?;
         let nv = nv.get_mut(at..).and_then(|t| t.first_chunk_mut::<D>())?;
         let (mut key, mut overflow) = (0, false);
@@ -590,16 +586,6 @@ fn part<S>(s: &[S], r: core::ops::Range<usize>) -> &[S] {
 /// `s[r]`, mutable, empty when out of range (never, by construction).
 fn part_mut<S>(s: &mut [S], r: core::ops::Range<usize>) -> &mut [S] {
     s.get_mut(r).unwrap_or(&mut [])
-}
-
-/// `s[r]` of per-particle vectors, empty when out of range (never, by construction).
-fn state_part<T>(s: &[T], r: core::ops::Range<usize>) -> &[T] {
-    s.get(r).unwrap_or(&[])
-}
-
-/// `s[r]` of per-particle scalars, empty when out of range (never, by construction).
-fn mass_part<S>(s: &[S], r: core::ops::Range<usize>) -> &[S] {
-    s.get(r).unwrap_or(&[])
 }
 
 /// `s[r]`, if in range.
@@ -702,7 +688,7 @@ impl<S: Scalar> Row<'_, S> {
     /// neighbour slices as for [`nodes`](Self::nodes)), with overflow flags instead of early
     /// returns; `true` if any operation overflowed.
     #[inline(always)]
-    fn flagged<const TERMS: u8>(
+    fn flagged<const TERMS: bool>(
         &self,
         out: &mut [S],
         start: usize,
@@ -734,7 +720,7 @@ impl<S: Scalar> Row<'_, S> {
     /// (inverse masses `w` per component), which are written to `nx` and `nv`; returns the
     /// finiteness key maximum and the overflow flag.
     #[inline(always)]
-    fn flagged_euler<const SYMPLECTIC: bool, const TERMS: u8>(
+    fn flagged_euler<const SYMPLECTIC: bool, const TERMS: bool>(
         &self,
         (xl, vl): (&[S], &[S]),
         (xn, vn): (&[S], &[S]),
@@ -744,24 +730,12 @@ impl<S: Scalar> Row<'_, S> {
     ) -> (u32, bool) {
         let (positions, velocities) = self.window(0, self.x.len(), (xl, vl), (xn, vn));
         let (mut key, mut overflow) = (0, false);
-        // Without gravity the loop does not zip `gm`: an extra slice bounds the trip count and
-        // costs the f32 lattice step 4 instructions per particle.
-        if has_gravity(TERMS) {
-            let out = w.iter().zip(gm).zip(nx.iter_mut().zip(nv.iter_mut()));
-            for ((p, q), ((&w, &gm), (ox, ov))) in positions.zip(velocities).zip(out) {
-                let (new_x, new_v, o) = self.fused_component::<SYMPLECTIC, TERMS>(p, q, (w, gm, drag), dt);
-                key = key.max(new_x.finiteness_key()).max(new_v.finiteness_key());
-                overflow |= o;
-                (*ox, *ov) = (new_x, new_v);
-            }
-        } else {
-            let out = w.iter().zip(nx.iter_mut().zip(nv.iter_mut()));
-            for ((p, q), (&w, (ox, ov))) in positions.zip(velocities).zip(out) {
-                let (new_x, new_v, o) = self.fused_component::<SYMPLECTIC, TERMS>(p, q, (w, S::ZERO, drag), dt);
-                key = key.max(new_x.finiteness_key()).max(new_v.finiteness_key());
-                overflow |= o;
-                (*ox, *ov) = (new_x, new_v);
-            }
+        let out = w.iter().zip(gm).zip(nx.iter_mut().zip(nv.iter_mut()));
+        for ((p, q), ((&w, &gm), (ox, ov))) in positions.zip(velocities).zip(out) {
+            let (new_x, new_v, o) = self.fused_component::<SYMPLECTIC, TERMS>(p, q, (w, gm, drag), dt);
+            key = key.max(new_x.finiteness_key()).max(new_v.finiteness_key());
+            overflow |= o;
+            (*ox, *ov) = (new_x, new_v);
         }
         (key, overflow)
     }
@@ -770,7 +744,7 @@ impl<S: Scalar> Row<'_, S> {
     /// values `p` (positions) and `q` (velocities), the terms, and the Euler update; the new
     /// position and velocity and the overflow flag.
     #[inline(always)]
-    fn fused_component<const SYMPLECTIC: bool, const TERMS: u8>(
+    fn fused_component<const SYMPLECTIC: bool, const TERMS: bool>(
         &self,
         p: Stencil<'_, S>,
         q: Stencil<'_, S>,

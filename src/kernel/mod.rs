@@ -127,13 +127,14 @@ impl<S: Scalar, const D: usize> Pointwise<S, D> {
     ///
     /// [`StepError::Overflow`] naming the first particle of the first term that overflows.
     pub fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-        let (gravity, drag) = (self.gravity.map(|g| (g, state)), self.drag.map(|c| (c, state)));
+        let gravity = |force: &mut [[S; D]]| self.gravity.map_or(Ok(()), |g| gravity_accumulate(g, state, force));
+        let drag = |force: &mut [[S; D]]| self.drag.map_or(Ok(()), |c| drag_accumulate(c, state, force));
         if self.drag_first {
-            drag.map_or(Ok(()), |(c, s)| drag_accumulate(c, s, force))?;
-            gravity.map_or(Ok(()), |(g, s)| gravity_accumulate(g, s, force))
+            drag(force)?;
+            gravity(force)
         } else {
-            gravity.map_or(Ok(()), |(g, s)| gravity_accumulate(g, s, force))?;
-            drag.map_or(Ok(()), |(c, s)| drag_accumulate(c, s, force))
+            gravity(force)?;
+            drag(force)
         }
     }
 
@@ -143,19 +144,29 @@ impl<S: Scalar, const D: usize> Pointwise<S, D> {
         self.gravity
     }
 
-    /// The terms as the fused loops take them: which terms in which order ([`terms`]) and the
-    /// drag coefficient (zero when absent); gravity comes as each particle's `m g`
-    /// ([`EulerStep::gravity_force`]).
-    pub(crate) fn parts(&self) -> (u8, S) {
-        let order = match (self.gravity.is_some(), self.drag.is_some(), self.drag_first) {
-            (false, false, _) => NO_TERMS,
-            (true, false, _) => GRAVITY,
-            (false, true, _) => DRAG,
-            (true, true, false) => GRAVITY_DRAG,
-            (true, true, true) => DRAG_GRAVITY,
-        };
-        (order, self.drag.unwrap_or(S::ZERO))
+    /// How the fused loops take the terms. They compile two variants, no terms and gravity
+    /// then drag ([`terms`]); an absent term is exact as zero in the second: `m 0` adds
+    /// nothing, and `0 v` (`+-0`) subtracts nothing from a force that is never -0 (the float
+    /// force `0 - t` is +0 for `t = +-0`, and `a + b` is -0 only when both are); in fixed
+    /// point both are exact. Gravity comes as each particle's `m g`
+    /// ([`EulerStep::gravity_force`], with `g = 0` when there is none).
+    pub(crate) fn fused(&self) -> FusedTerms<S> {
+        match (self.gravity.is_some(), self.drag) {
+            (false, None) => FusedTerms::None,
+            (true, Some(_)) if self.drag_first => FusedTerms::Unfused,
+            (_, c) => FusedTerms::GravityThenDrag(c.unwrap_or(S::ZERO)),
+        }
     }
+}
+
+/// The terms of a lattice as its fused Euler step takes them ([`Pointwise::fused`]).
+pub(crate) enum FusedTerms<S> {
+    /// No terms.
+    None,
+    /// Gravity (each particle's `m g`), then drag of this coefficient (zero when absent).
+    GravityThenDrag(S),
+    /// Drag before gravity: not fused.
+    Unfused,
 }
 
 /// `f += m g` on every particle, as [`Gravity`](crate::Gravity) accumulates it.
@@ -184,46 +195,19 @@ pub(crate) fn drag_accumulate<S: Scalar, const D: usize>(
     Ok(())
 }
 
-/// Term orders of the fused loops (a const parameter, so that each loop is compiled for its
-/// terms alone).
-pub(crate) const NO_TERMS: u8 = 0;
-pub(crate) const GRAVITY: u8 = 1;
-pub(crate) const DRAG: u8 = 2;
-pub(crate) const GRAVITY_DRAG: u8 = 3;
-pub(crate) const DRAG_GRAVITY: u8 = 4;
-
-/// One component of the terms `TERMS` after a force component `f`: `f + gm` (`gm` the
-/// component of the particle's `m g`, computed as [`gravity_accumulate`] computes it) and
-/// `f - c v` (`v` the particle's velocity component), in the order `TERMS` says, with an
-/// overflow flag.
+/// One component of the fused terms after a force component `f`: with `TERMS`, gravity then
+/// drag, `(f + gm) - c v` (`gm` the component of the particle's `m g`, computed as
+/// [`gravity_accumulate`] computes it; `v` the particle's velocity component), as
+/// [`Pointwise::accumulate`] computes them; without, `f`. With an overflow flag.
 #[inline(always)]
-pub(crate) fn terms<S: Scalar, const TERMS: u8>(f: S, gm: S, c: S, v: S) -> (S, bool) {
-    let gravity = |f: S| f.overflowing_add(gm);
-    let drag = |f: S| {
-        let (p, a) = c.overflowing_mul(v);
-        let (r, b) = f.overflowing_sub(p);
-        (r, a | b)
-    };
-    match TERMS {
-        GRAVITY => gravity(f),
-        DRAG => drag(f),
-        GRAVITY_DRAG => {
-            let (g, a) = gravity(f);
-            let (r, b) = drag(g);
-            (r, a | b)
-        }
-        DRAG_GRAVITY => {
-            let (d, a) = drag(f);
-            let (r, b) = gravity(d);
-            (r, a | b)
-        }
-        _ => (f, false),
+pub(crate) fn terms<S: Scalar, const TERMS: bool>(f: S, gm: S, c: S, v: S) -> (S, bool) {
+    if !TERMS {
+        return (f, false);
     }
-}
-
-/// `true` when the term order `TERMS` includes gravity.
-pub(crate) const fn has_gravity(terms: u8) -> bool {
-    matches!(terms, GRAVITY | GRAVITY_DRAG | DRAG_GRAVITY)
+    let (g, a) = f.overflowing_add(gm);
+    let (p, b) = c.overflowing_mul(v);
+    let (r, d) = g.overflowing_sub(p);
+    (r, a | b | d)
 }
 
 /// A speed path a force provides itself, through [`Kernel::Custom`]. Every method must
