@@ -2,7 +2,8 @@
 
 Solves m x'' + b x' + k x = 0 through the characteristic roots r = (-b +- sqrt(b^2 - 4km)) / 2m
 (complex for the underdamped case), x = c1 e^{r1 t} + c2 e^{r2 t}, or (x0 + (v0 - r x0) t) e^{r t}
-for the double root: a different formulation from the library's. Run: python3 gen_oscillator_vectors.py
+for the double root: a different formulation from the library's. Needs mpmath (pip install mpmath).
+Run: python3 gen_oscillator_vectors.py
 """
 import mpmath as mp
 
