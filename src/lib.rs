@@ -110,8 +110,6 @@ mod aligned;
 mod analytic;
 mod cloth;
 mod diagnostics;
-#[cfg(feature = "alloc")]
-mod dyn_system;
 mod error;
 #[cfg(feature = "alloc")]
 mod exact;
@@ -128,8 +126,6 @@ mod vector;
 pub use analytic::{DampedOscillator, OscillatorState, Regime};
 pub use cloth::{Cloth, Links, Pin};
 pub use diagnostics::Diagnostics;
-#[cfg(feature = "alloc")]
-pub use dyn_system::DynSystem;
 pub use error::{AdvanceError, ConfigError, Error, Parameter, StepError};
 pub use force::{AnchorSpring, DampingProfile, Derivative, Drag, Element, Evaluate, Force, Gravity, Spring};
 pub use integrate::{
@@ -140,8 +136,12 @@ pub use kernel::{BlockVisitor, EulerStep, GridSprings, Kernel, Pointwise, SpeedP
 pub use particle::Particle;
 pub use scalar::Scalar;
 pub use stability::StabilityBounds;
-pub use state::State;
-pub use system::System;
+#[cfg(feature = "alloc")]
+pub use state::VecStorage;
+pub use state::{ArrayStorage, State};
+#[cfg(feature = "alloc")]
+pub use system::DynSystem;
+pub use system::{Storage, System, SystemInner};
 
 /// The README's examples, compiled and run as doc-tests.
 #[cfg(doctest)]

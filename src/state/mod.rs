@@ -12,3 +12,9 @@ pub struct State<'a, S, const D: usize> {
     /// Masses; zero for pinned particles.
     pub mass: &'a [S],
 }
+
+mod storage;
+
+pub use storage::ArrayStorage;
+#[cfg(feature = "alloc")]
+pub use storage::VecStorage;

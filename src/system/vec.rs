@@ -2,12 +2,15 @@
 
 use alloc::vec::Vec;
 
+use core::marker::PhantomData;
+
+use super::SystemInner;
+use super::sealed::Buffers;
 use crate::aligned::LineAligned;
-use crate::diagnostics::Diagnostics;
 use crate::integrate::{Integrator, NextState, Workspace};
 use crate::particle::{at_index, check_state, inverse_mass};
-use crate::system::{check_dt, system_api};
-use crate::{AdvanceError, ConfigError, Force, Kernel, Particle, Pointwise, Scalar, State, StepError};
+use crate::state::VecStorage;
+use crate::{ConfigError, Force, Kernel, Particle, Pointwise, Scalar, State, StepError};
 
 /// `n` particles in `D` dimensions, `n` chosen at run time: the same kernels and methods as
 /// [`System`](crate::System), with `Vec` storage. Scratch memory grows on the first step with an
@@ -33,28 +36,7 @@ use crate::{AdvanceError, ConfigError, Force, Kernel, Particle, Pointwise, Scala
 /// assert_eq!(sys.velocity(2), Some([0.0, -1.0]));
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-#[derive(Clone, Debug)]
-pub struct DynSystem<S, F, const D: usize> {
-    position: LineAligned<[S; D]>,
-    velocity: LineAligned<[S; D]>,
-    mass: LineAligned<S>,
-    inv_mass: LineAligned<S>,
-    /// `inv_mass`, each repeated `D` times (for [`Evaluate::fused_euler`](crate::Evaluate::fused_euler)).
-    inv_mass_components: LineAligned<[S; D]>,
-    /// Every particle's `m g` for the gravity term of the force's fused step
-    /// ([`EulerStep::gravity_force`](crate::EulerStep::gravity_force)), and the `g` it was
-    /// computed for (bits of each component as `f64`); empty and `None` until a fused step
-    /// with gravity needs it.
-    gravity_force: LineAligned<[S; D]>,
-    gravity_for: Option<[u64; D]>,
-    forces: F,
-    scratch: LineAligned<[S; D]>,
-    /// The second copy of the state, which integrators with
-    /// [`WRITES_NEXT`](Integrator::WRITES_NEXT) write into (allocated on their first step);
-    /// swapped with the state when a step succeeds.
-    next_position: LineAligned<[S; D]>,
-    next_velocity: LineAligned<[S; D]>,
-}
+pub type DynSystem<S, F, const D: usize> = SystemInner<S, F, D, VecStorage<S, D>>;
 
 impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
     /// Builds a system, validating as [`System::new`](crate::System::new) does.
@@ -70,7 +52,7 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             inv_mass.push(inverse_mass(p.mass, i)?);
         }
         forces.validate(particles.len())?;
-        Ok(Self {
+        let storage = VecStorage {
             position: particles.iter().map(|p| p.position).collect(),
             velocity: particles.iter().map(|p| p.velocity).collect(),
             mass: particles.iter().map(|p| p.mass).collect(),
@@ -78,81 +60,11 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
             inv_mass: LineAligned::new(&inv_mass),
             gravity_force: LineAligned::new(&[]),
             gravity_for: None,
-            forces,
             scratch: LineAligned::new(&[]),
             next_position: LineAligned::new(&[]),
             next_velocity: LineAligned::new(&[]),
-        })
-    }
-
-    /// Advances the state by one step `dt`.
-    ///
-    /// # Errors
-    ///
-    /// As [`System::step`](crate::System::step); the state is unchanged on error.
-    pub fn step<I: Integrator<S, D>>(&mut self, integrator: &mut I, dt: S) -> Result<(), StepError> {
-        check_dt(dt)?;
-        if !I::WRITES_NEXT {
-            let (ws, forces) = self.workspace(I::SCRATCH);
-            return integrator.step(ws, forces, dt);
-        }
-        self.reserve::<I>();
-        self.update_gravity_force();
-        let next = NextState {
-            position: &self.position,
-            velocity: &self.velocity,
-            mass: &self.mass,
-            inv_mass: &self.inv_mass,
-            inv_mass_components: &self.inv_mass_components,
-            gravity_force: if self.gravity_for.is_some() { &self.gravity_force } else { &[] },
-            next_position: &mut self.next_position,
-            next_velocity: &mut self.next_velocity,
-            scratch: &mut self.scratch,
         };
-        integrator.step_into(next, &self.forces, dt)?;
-        core::mem::swap(&mut self.position, &mut self.next_position);
-        core::mem::swap(&mut self.velocity, &mut self.next_velocity);
-        Ok(())
-    }
-
-    /// Brings `gravity_force` up to date with the terms of the force's speed path (the lattice
-    /// followed by gravity or drag; `g = 0` without gravity): recomputed when `g` changed, as
-    /// [`Gravity`](crate::Gravity) computes each `m g`; left empty (`gravity_for` `None`,
-    /// so the step is not fused) when a product overflows.
-    fn update_gravity_force(&mut self) {
-        let g = match self.forces.kernel() {
-            Kernel::Grid(_, then) if then != Pointwise::NONE => then.gravity_vector().unwrap_or([S::ZERO; D]),
-            _ => return,
-        };
-        // compared bit for bit (0 and -0 give products of different signs)
-        let key = g.map(|c| c.to_f64().to_bits());
-        if self.gravity_for == Some(key) {
-            return;
-        }
-        self.gravity_for = None;
-        let products: Option<Vec<[S; D]>> = self.mass.iter().map(|&m| crate::vector::scale(m, g)).collect();
-        if let Some(products) = products {
-            self.gravity_force = LineAligned::new(&products);
-            self.gravity_for = Some(key);
-        }
-    }
-
-    /// One scalar per particle for [`stability_bounds`](Self::stability_bounds).
-    fn row_buffer(&self) -> Vec<S> {
-        alloc::vec![S::ZERO; self.position.len()]
-    }
-
-    /// The state and at least `buffers` scratch buffers (grown here when short), and the forces.
-    fn workspace(&mut self, buffers: usize) -> (Workspace<'_, S, D>, &F) {
-        self.grow_scratch(buffers);
-        let ws = Workspace {
-            position: &mut self.position,
-            velocity: &mut self.velocity,
-            mass: &self.mass,
-            inv_mass: &self.inv_mass,
-            scratch: &mut self.scratch,
-        };
-        (ws, &self.forces)
+        Ok(Self { storage, forces, scalar: PhantomData })
     }
 
     /// Allocates now the memory that steps with integrator `I` need (scratch buffers, and the
@@ -170,23 +82,8 @@ impl<S: Scalar, F: Force<S, D>, const D: usize> DynSystem<S, F, D> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn reserve<I: Integrator<S, D>>(&mut self) {
-        let n = self.position.len();
-        if I::WRITES_NEXT && (self.next_position.len() < n || self.next_velocity.len() < n) {
-            self.next_position.resize(n, [S::ZERO; D]);
-            self.next_velocity.resize(n, [S::ZERO; D]);
-        }
-        self.grow_scratch(I::SCRATCH);
+        self.storage.reserve::<I>();
     }
-
-    /// Grows the scratch memory to at least `buffers` buffers.
-    fn grow_scratch(&mut self, buffers: usize) {
-        let needed = buffers.saturating_mul(self.position.len());
-        if self.scratch.len() < needed {
-            self.scratch.resize(needed, [S::ZERO; D]);
-        }
-    }
-
-    system_api!();
 }
 
 impl<F: Force<f64, D>, const D: usize> DynSystem<f64, F, D> {
@@ -234,9 +131,9 @@ impl<F: Force<f64, D>, const D: usize> DynSystem<f64, F, D> {
         let cheap = self.stable_dt::<I>()?;
         let linear = crate::exact::Linearised {
             forces: &self.forces,
-            position: &self.position,
-            velocity: &self.velocity,
-            mass: &self.mass,
+            position: &self.storage.position,
+            velocity: &self.storage.velocity,
+            mass: &self.storage.mass,
         };
         let free: Vec<usize> = (0..self.len()).filter(|&i| !self.is_pinned(i)).collect();
         let particles: Vec<Particle<f64, D>> = (0..self.len())
@@ -257,7 +154,8 @@ impl<F: Force<f64, D>, const D: usize> DynSystem<f64, F, D> {
                 // unknowns: positions of the free particles, then their velocities
                 let (dof, velocity) = (column % (n / 2), column >= n / 2);
                 let unit_particle = free.get(dof / D).copied();
-                for (i, (x, v)) in probe.position.iter_mut().zip(probe.velocity.iter_mut()).enumerate() {
+                for (i, (x, v)) in probe.storage.position.iter_mut().zip(probe.storage.velocity.iter_mut()).enumerate()
+                {
                     let mut unit = [0.0; D];
                     if unit_particle == Some(i)
                         && let Some(c) = unit.get_mut(dof % D)
@@ -268,7 +166,9 @@ impl<F: Force<f64, D>, const D: usize> DynSystem<f64, F, D> {
                 }
                 probe.step(&mut integrator, h)?;
                 for (k, &i) in free.iter().enumerate() {
-                    let (Some(x), Some(v)) = (probe.position.get(i), probe.velocity.get(i)) else { continue };
+                    let (Some(x), Some(v)) = (probe.storage.position.get(i), probe.storage.velocity.get(i)) else {
+                        continue;
+                    };
                     for (c, (xc, vc)) in x.iter().zip(v).enumerate() {
                         let row = k * D + c;
                         if let Some(e) = g.get_mut(row * n + column) {
@@ -283,5 +183,98 @@ impl<F: Force<f64, D>, const D: usize> DynSystem<f64, F, D> {
             Ok(crate::exact::spectral_radius(&mut g, &mut scratch, n))
         };
         crate::exact::limit(cheap, &mut radius)
+    }
+}
+
+impl<S: Scalar, const D: usize> VecStorage<S, D> {
+    /// Allocates what steps with `I` need: its scratch buffers, and the second copy of the
+    /// state when it [`WRITES_NEXT`](Integrator::WRITES_NEXT).
+    fn reserve<I: Integrator<S, D>>(&mut self) {
+        let n = self.position.len();
+        if I::WRITES_NEXT && (self.next_position.len() < n || self.next_velocity.len() < n) {
+            self.next_position.resize(n, [S::ZERO; D]);
+            self.next_velocity.resize(n, [S::ZERO; D]);
+        }
+        let needed = I::SCRATCH.saturating_mul(n);
+        if self.scratch.len() < needed {
+            self.scratch.resize(needed, [S::ZERO; D]);
+        }
+    }
+
+    /// Brings `gravity_force` up to date with the terms of the force's speed path (the lattice
+    /// followed by gravity or drag; `g = 0` without gravity): recomputed when `g` changed, as
+    /// [`Gravity`](crate::Gravity) computes each `m g`; left empty (`gravity_for` `None`,
+    /// so the step is not fused) when a product overflows.
+    fn update_gravity_force<F: Force<S, D>>(&mut self, forces: &F) {
+        let g = match forces.kernel() {
+            Kernel::Grid(_, then) if then != Pointwise::NONE => then.gravity_vector().unwrap_or([S::ZERO; D]),
+            _ => return,
+        };
+        // compared bit for bit (0 and -0 give products of different signs)
+        let key = g.map(|c| c.to_f64().to_bits());
+        if self.gravity_for == Some(key) {
+            return;
+        }
+        self.gravity_for = None;
+        let products: Option<Vec<[S; D]>> = self.mass.iter().map(|&m| crate::vector::scale(m, g)).collect();
+        if let Some(products) = products {
+            self.gravity_force = LineAligned::new(&products);
+            self.gravity_for = Some(key);
+        }
+    }
+}
+
+impl<S: Scalar, const D: usize> Buffers<S, D> for VecStorage<S, D> {
+    type Row = Vec<S>;
+
+    fn state(&self) -> State<'_, S, D> {
+        State { position: &self.position, velocity: &self.velocity, mass: &self.mass }
+    }
+
+    fn inv_mass(&self) -> &[S] {
+        &self.inv_mass
+    }
+
+    fn position_velocity_mut(&mut self) -> (&mut [[S; D]], &mut [[S; D]]) {
+        (&mut self.position, &mut self.velocity)
+    }
+
+    fn row_buffer(&self) -> Vec<S> {
+        alloc::vec![S::ZERO; self.position.len()]
+    }
+
+    fn step<F: Force<S, D>, I: Integrator<S, D>>(
+        &mut self,
+        forces: &F,
+        integrator: &mut I,
+        dt: S,
+    ) -> Result<(), StepError> {
+        self.reserve::<I>();
+        if !I::WRITES_NEXT {
+            let ws = Workspace {
+                position: &mut self.position,
+                velocity: &mut self.velocity,
+                mass: &self.mass,
+                inv_mass: &self.inv_mass,
+                scratch: &mut self.scratch,
+            };
+            return integrator.step(ws, forces, dt);
+        }
+        self.update_gravity_force(forces);
+        let next = NextState {
+            position: &self.position,
+            velocity: &self.velocity,
+            mass: &self.mass,
+            inv_mass: &self.inv_mass,
+            inv_mass_components: &self.inv_mass_components,
+            gravity_force: if self.gravity_for.is_some() { &self.gravity_force } else { &[] },
+            next_position: &mut self.next_position,
+            next_velocity: &mut self.next_velocity,
+            scratch: &mut self.scratch,
+        };
+        integrator.step_into(next, forces, dt)?;
+        core::mem::swap(&mut self.position, &mut self.next_position);
+        core::mem::swap(&mut self.velocity, &mut self.next_velocity);
+        Ok(())
     }
 }
