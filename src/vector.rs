@@ -51,19 +51,96 @@ pub(crate) fn add_scaled<S: Scalar, const D: usize>(a: [S; D], s: S, b: [S; D]) 
     Some(out)
 }
 
+/// Whether any operation of a computation overflowed, for the loops that must not branch
+/// (fixed point; float operations never overflow): each operation gives its value as the
+/// checked one would, or the wrapped one with the flag raised, and the caller looks at the
+/// flag once at the end.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Overflowed(pub(crate) bool);
+
+impl Overflowed {
+    /// `a + b`.
+    #[inline(always)]
+    pub(crate) fn add<S: Scalar>(&mut self, a: S, b: S) -> S {
+        self.take(a.overflowing_add(b))
+    }
+
+    /// `a - b`.
+    #[inline(always)]
+    pub(crate) fn sub<S: Scalar>(&mut self, a: S, b: S) -> S {
+        self.take(a.overflowing_sub(b))
+    }
+
+    /// `a * b`.
+    #[inline(always)]
+    pub(crate) fn mul<S: Scalar>(&mut self, a: S, b: S) -> S {
+        self.take(a.overflowing_mul(b))
+    }
+
+    /// The value of a flagged result, raising the flag with it.
+    #[inline(always)]
+    pub(crate) fn take<T>(&mut self, (value, overflowed): (T, bool)) -> T {
+        self.0 |= overflowed;
+        value
+    }
+}
+
+/// The arithmetic a formula is written over once and run two ways: [`Checked`] stops at the
+/// first overflow (`None`), [`Overflowed`] never stops (always `Some`, the `?` then compiles
+/// away) and raises its flag, for loops that must not branch.
+pub(crate) trait Arithmetic<S> {
+    /// `a + b`.
+    fn plus(&mut self, a: S, b: S) -> Option<S>;
+    /// `a - b`.
+    fn minus(&mut self, a: S, b: S) -> Option<S>;
+    /// `a * b`.
+    fn times(&mut self, a: S, b: S) -> Option<S>;
+}
+
+/// Checked operations: `None` on the first overflow.
+pub(crate) struct Checked;
+
+impl<S: Scalar> Arithmetic<S> for Checked {
+    #[inline(always)]
+    fn plus(&mut self, a: S, b: S) -> Option<S> {
+        a.checked_add(b)
+    }
+    #[inline(always)]
+    fn minus(&mut self, a: S, b: S) -> Option<S> {
+        a.checked_sub(b)
+    }
+    #[inline(always)]
+    fn times(&mut self, a: S, b: S) -> Option<S> {
+        a.checked_mul(b)
+    }
+}
+
+impl<S: Scalar> Arithmetic<S> for Overflowed {
+    #[inline(always)]
+    fn plus(&mut self, a: S, b: S) -> Option<S> {
+        Some(self.add(a, b))
+    }
+    #[inline(always)]
+    fn minus(&mut self, a: S, b: S) -> Option<S> {
+        Some(self.sub(a, b))
+    }
+    #[inline(always)]
+    fn times(&mut self, a: S, b: S) -> Option<S> {
+        Some(self.mul(a, b))
+    }
+}
+
 /// `a + s * b` with an overflow flag instead of an `Option` ([`Scalar::overflowing_add`]):
 /// `(value, false)` exactly when [`add_scaled`] gives `Some(value)`; no branch.
 #[inline(always)]
 pub(crate) fn add_scaled_flagged<S: Scalar, const D: usize>(a: [S; D], s: S, b: [S; D]) -> ([S; D], bool) {
     let mut out = a;
-    let mut overflow = false;
+    let mut flag = Overflowed::default();
     for (o, b) in out.iter_mut().zip(b) {
-        let (p, m) = s.overflowing_mul(b);
-        let (r, n) = o.overflowing_add(p);
-        overflow |= m | n;
-        *o = r;
+        let product = flag.mul(s, b);
+        *o = flag.add(*o, product);
     }
-    (out, overflow)
+    (out, flag.0)
 }
 
 /// `a . b`, summed in index order.

@@ -2,6 +2,7 @@
 //! fused lattice step, so that both compute the same bits.
 
 use crate::Scalar;
+use crate::vector::Overflowed;
 
 /// `v + dt (w f)`, the velocity update of the Euler schemes and the stages of midpoint. In
 /// fixed point the acceleration `w f` first, then its increment: each product rounds once at
@@ -24,31 +25,26 @@ pub(crate) fn kick<S: Scalar, const D: usize>(v: [S; D], dt: S, w: S, f: [S; D])
 #[inline(always)]
 pub(crate) fn kick_flagged<S: Scalar, const D: usize>(v: [S; D], dt: S, w: S, f: [S; D]) -> ([S; D], bool) {
     let mut out = v;
-    let mut overflow = false;
+    let mut flag = Overflowed::default();
     for (o, f) in out.iter_mut().zip(f) {
-        let (p, a) = increment_flagged(dt, w, f);
-        let (r, b) = o.overflowing_add(p);
-        overflow |= a | b;
-        *o = r;
+        let increment = increment_flagged(dt, w, f, &mut flag);
+        *o = flag.add(*o, increment);
     }
-    (out, overflow)
+    (out, flag.0)
 }
 
 /// One component of [`kick`]'s increment, `dt (w f)` in fixed point and `(dt w) f` in floats,
 /// with an overflow flag (in floats `dt w` is the same for every component of a particle, and
 /// the compiler computes it once).
 #[inline(always)]
-fn increment_flagged<S: Scalar>(dt: S, w: S, f: S) -> (S, bool) {
-    let (p, a, b) = if S::IS_FIXED {
-        let (acc, a) = w.overflowing_mul(f);
-        let (p, b) = dt.overflowing_mul(acc);
-        (p, a, b)
+fn increment_flagged<S: Scalar>(dt: S, w: S, f: S, flag: &mut Overflowed) -> S {
+    if S::IS_FIXED {
+        let acceleration = flag.mul(w, f);
+        flag.mul(dt, acceleration)
     } else {
-        let (h, a) = dt.overflowing_mul(w);
-        let (p, b) = h.overflowing_mul(f);
-        (p, a, b)
-    };
-    (p, a | b)
+        let coefficient = flag.mul(dt, w);
+        flag.mul(coefficient, f)
+    }
 }
 
 /// One component of an Euler step with overflow flags: `(x', v', overflow)` for
@@ -56,12 +52,15 @@ fn increment_flagged<S: Scalar>(dt: S, w: S, f: S) -> (S, bool) {
 /// [`kick`] and [`vector::add_scaled`](crate::vector::add_scaled) compute it. Shared by the
 /// Euler kernels and the fused grid step, so that both compute the same bits.
 #[inline(always)]
-pub(crate) fn euler_component<S: Scalar, const SYMPLECTIC: bool>(x: S, v: S, w: S, f: S, dt: S) -> (S, S, bool) {
-    let (p, a) = increment_flagged(dt, w, f);
-    let (nv, c) = v.overflowing_add(p);
-    let (q, d) = dt.overflowing_mul(if SYMPLECTIC { nv } else { v });
-    let (nx, e) = x.overflowing_add(q);
-    (nx, nv, a | c | d | e)
+pub(crate) fn euler_component<S: Scalar, const SYMPLECTIC: bool>(
+    (x, v, w, f): (S, S, S, S),
+    dt: S,
+    flag: &mut Overflowed,
+) -> (S, S) {
+    let increment = increment_flagged(dt, w, f, flag);
+    let nv = flag.add(v, increment);
+    let displacement = flag.mul(dt, if SYMPLECTIC { nv } else { v });
+    (flag.add(x, displacement), nv)
 }
 
 /// [`euler_component`] over flat components, with the finiteness key maximum and the overflow
@@ -72,13 +71,12 @@ pub(crate) fn euler_span<S: Scalar, const SYMPLECTIC: bool>(
     (nx, nv): (&mut [S], &mut [S]),
     dt: S,
 ) -> (u32, bool) {
-    let (mut key, mut overflow) = (0, false);
+    let (mut key, mut flag) = (0, Overflowed::default());
     let out = nx.iter_mut().zip(nv.iter_mut());
     for ((ox, ov), (((&x, &v), &w), &f)) in out.zip(x.iter().zip(v).zip(w).zip(f)) {
-        let (a, b, o) = euler_component::<S, SYMPLECTIC>(x, v, w, f, dt);
-        key = key.max(a.finiteness_key()).max(b.finiteness_key());
-        overflow |= o;
-        (*ox, *ov) = (a, b);
+        let (new_x, new_v) = euler_component::<S, SYMPLECTIC>((x, v, w, f), dt, &mut flag);
+        key = key.max(new_x.finiteness_key()).max(new_v.finiteness_key());
+        (*ox, *ov) = (new_x, new_v);
     }
-    (key, overflow)
+    (key, flag.0)
 }

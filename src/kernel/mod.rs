@@ -16,7 +16,7 @@ mod grid;
 pub(crate) use euler::{euler_component, euler_span, kick, kick_flagged};
 pub use grid::GridSprings;
 
-use crate::vector::{add_scaled, overflow, scale, sub};
+use crate::vector::{Overflowed, add_scaled, overflow, scale, sub};
 use crate::{Scalar, State, StepError};
 
 /// A force's speed path, as [`Force::kernel`](crate::Force::kernel) describes it.
@@ -198,16 +198,15 @@ pub(crate) fn drag_accumulate<S: Scalar, const D: usize>(
 /// One component of the fused terms after a force component `f`: with `TERMS`, gravity then
 /// drag, `(f + gm) - c v` (`gm` the component of the particle's `m g`, computed as
 /// [`gravity_accumulate`] computes it; `v` the particle's velocity component), as
-/// [`Pointwise::accumulate`] computes them; without, `f`. With an overflow flag.
+/// [`Pointwise::accumulate`] computes them; without, `f`.
 #[inline(always)]
-pub(crate) fn terms<S: Scalar, const TERMS: bool>(f: S, gm: S, c: S, v: S) -> (S, bool) {
+pub(crate) fn terms<S: Scalar, const TERMS: bool>(f: S, gm: S, c: S, v: S, flag: &mut Overflowed) -> S {
     if !TERMS {
-        return (f, false);
+        return f;
     }
-    let (g, a) = f.overflowing_add(gm);
-    let (p, b) = c.overflowing_mul(v);
-    let (r, d) = g.overflowing_sub(p);
-    (r, a | b | d)
+    let with_gravity = flag.add(f, gm);
+    let drag = flag.mul(c, v);
+    flag.sub(with_gravity, drag)
 }
 
 /// A speed path a force provides itself, through [`Kernel::Custom`]. Every method must
