@@ -11,15 +11,13 @@
 //! at the end the run prints ns per particle-sub-step of every benchmark and its ratio to the
 //! naive baseline of the same size (read from criterion's own estimates).
 
-mod common;
-
-use common::{B, DT, K, Naive, lattice_particles, lattice_springs, s};
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput};
 use fixed::types::I16F16;
 use motes::{
     AnchorSpring, BackwardEuler, DynSystem, Force, ForwardEuler, GridSprings, Heun, ImplicitMidpoint, Integrator,
     Midpoint, Particle, Rk4, Scalar, SymplecticEuler, VelocityVerlet,
 };
+use motes_testkit::lattice::{B, DT, K, Naive, lattice_particles, lattice_springs, s};
 use std::hint::black_box;
 use std::time::Duration;
 

@@ -7,15 +7,12 @@
 //!
 //! KIND `grid` is a `System`-like `DynSystem` with `GridSprings`, `grid-gd` the grid followed by
 //! gravity and drag (one fused pass), `list` the same with a `Vec` of `Spring`s (all f32), `grid-f64` and `grid-q16` the grid in f64 and Q16.16, `naive` the
-//! plain Rust baseline of `benches/common.rs`. Prints
+//! plain Rust baseline of `motes_testkit::lattice`. Prints
 //! `checksum X ns_per_substep Y ns_per_particle_substep Z`.
 
-#[path = "../benches/common.rs"]
-mod common;
-
-use common::{Naive, checksum, lattice_particles, lattice_springs};
 use fixed::types::I16F16;
 use motes::{Drag, DynSystem, Force, ForwardEuler, Gravity, GridSprings, Scalar};
+use motes_testkit::lattice::{Naive, checksum, lattice_particles, lattice_springs};
 use std::process::ExitCode;
 use std::time::Instant;
 

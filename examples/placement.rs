@@ -7,11 +7,8 @@
 //! RUSTFLAGS="-C target-cpu=native" cargo run --release --features std --example placement
 //! ```
 
-#[path = "../benches/common.rs"]
-mod common;
-
-use common::lattice_particles;
 use motes::{DynSystem, ForwardEuler, GridSprings};
+use motes_testkit::lattice::lattice_particles;
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

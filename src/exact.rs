@@ -2,7 +2,7 @@
 //! [`DynSystem::stable_dt_exact`](crate::DynSystem::stable_dt_exact): the linearised force,
 //! the spectral radius of a dense matrix, and the search in `h`.
 
-use crate::{Force, State, StepError};
+use crate::{Force, JacobianProduct, State, StepError};
 
 /// A force replaced by its Jacobian at a base state: `f(x, v) = K x + C v` with
 /// `K = df/dx` and `C = df/dv` at (`position`, `velocity`), through
@@ -17,8 +17,9 @@ pub(crate) struct Linearised<'a, F, const D: usize> {
 impl<F: Force<f64, D>, const D: usize> Force<f64, D> for Linearised<'_, F, D> {
     fn accumulate(&self, state: &State<'_, f64, D>, force: &mut [[f64; D]]) -> Result<(), StepError> {
         let base = State { position: self.position, velocity: self.velocity, mass: self.mass };
-        self.forces.jacobian_product(&base, 1.0, 0.0, state.position, force)?;
-        self.forces.jacobian_product(&base, 0.0, 1.0, state.velocity, force)
+        let by_position = JacobianProduct { cx: 1.0, cv: 0.0, w: state.position, out: &mut *force };
+        self.forces.jacobian_product(&base, by_position)?;
+        self.forces.jacobian_product(&base, JacobianProduct { cx: 0.0, cv: 1.0, w: state.velocity, out: force })
     }
 }
 

@@ -127,7 +127,9 @@ pub use analytic::{DampedOscillator, OscillatorState, Regime};
 pub use cloth::{Cloth, Links, Pin};
 pub use diagnostics::Diagnostics;
 pub use error::{AdvanceError, ConfigError, Error, Parameter, StepError};
-pub use force::{AnchorSpring, DampingProfile, Derivative, Drag, Element, Evaluate, Force, Gravity, Spring};
+pub use force::{
+    AnchorSpring, DampingProfile, Derivative, Drag, Element, Evaluate, Force, Gravity, JacobianProduct, Spring,
+};
 pub use integrate::{
     BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, Rk4, Scheme,
     SolverSettings, SymplecticEuler, VelocityVerlet, Workspace,

@@ -457,14 +457,14 @@ const fn fixed_name(int_bits: u32, frac_bits: u32) -> &'static str {
 mod tests {
     use super::*;
     use fixed::types::{I8F24, I16F16};
+    use motes_testkit::rng::Xorshift;
 
     /// Random operands of every magnitude (a random number of the low bits, random sign), from
     /// a xorshift generator started at `seed`.
-    fn operands(mut seed: u64) -> impl FnMut() -> i64 {
+    fn operands(seed: u64) -> impl FnMut() -> i64 {
+        let mut rng = Xorshift(seed);
         move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
+            let seed = rng.next_u64();
             let v = (seed as i64) >> (seed >> 58).min(62);
             if seed & 1 == 0 { v } else { -v }
         }
@@ -501,11 +501,9 @@ mod tests {
         }
         agree(I16F16::MAX);
         agree(I16F16::MIN);
-        let mut seed = 0x1234_5678_9abc_def1_u64;
+        let mut rng = Xorshift(0x1234_5678_9abc_def1);
         for _ in 0..100_000 {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
+            let seed = rng.next_u64();
             agree(f64::from_bits(seed));
             agree(f32::from_bits(seed as u32));
             agree(f32::from_bits((seed >> 32) as u32 | 0x7f80_0000)); // all-ones exponents
@@ -599,11 +597,9 @@ mod tests {
                 assert_eq!(wide_mul_halves(a, b), i64::from(a) * i64::from(b), "{a} * {b}");
             }
         }
-        let mut seed = 0x51f1_5eed_u64;
+        let mut rng = Xorshift(0x51f1_5eed);
         for _ in 0..1_000_000 {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
+            let seed = rng.next_u64();
             let (a, b) = ((seed >> 32) as i32 >> (seed & 31), seed as i32);
             assert_eq!(wide_mul_halves(a, b), i64::from(a) * i64::from(b), "{a} * {b}");
         }

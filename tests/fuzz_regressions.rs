@@ -1,11 +1,10 @@
 //! Stable regression tests for the fuzz targets: every input the fuzzers ever failed on
 //! (`tests/fuzz_regressions/`, named `TARGET-what`) replayed through the same harness code
-//! (`fuzz/src/step.rs`, included here), plus the same invariants as proptest properties over
+//! (`motes_testkit::fuzz::step`, which the fuzz targets run), plus the same invariants as proptest properties over
 //! arbitrary bytes, so that `cargo test` checks them on every run.
 
-#[path = "../fuzz/src/step.rs"]
-#[allow(dead_code, clippy::all, clippy::pedantic)]
-mod step;
+use motes_testkit::by_dimension;
+use motes_testkit::fuzz::step;
 
 use fixed::types::{I8F24, I16F16};
 use proptest::prelude::*;

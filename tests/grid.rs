@@ -6,22 +6,14 @@ mod common;
 use common::{s, to_f64};
 use fixed::types::{I8F24, I16F16};
 use motes::{
-    ConfigError, Derivative, DynSystem, Evaluate, Force, ForwardEuler, GridSprings, Kernel, Particle, Scalar,
-    SpeedPath, Spring, State, StepError, SymplecticEuler,
+    ConfigError, Derivative, DynSystem, Evaluate, Force, ForwardEuler, GridSprings, JacobianProduct, Kernel, Particle,
+    Scalar, SpeedPath, Spring, State, StepError, SymplecticEuler,
 };
+use motes_testkit::rng::Xorshift;
 
 /// Grid shapes that cover every edge case: single nodes, chains both ways, rows of 2 and 3
 /// (no or one interior column), and general rectangles.
 const SHAPES: [(usize, usize); 10] = [(1, 1), (1, 2), (2, 1), (1, 5), (5, 1), (2, 2), (2, 3), (3, 2), (3, 4), (7, 5)];
-
-/// A fixed-seed generator of values in `[-1, 1)`.
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
 
 /// Positions, velocities, masses, the grid and the equivalent spring list.
 type Case<S, const D: usize> = (Vec<[S; D]>, Vec<[S; D]>, Vec<S>, GridSprings<S>, Vec<Spring<S>>);
@@ -30,8 +22,10 @@ type Case<S, const D: usize> = (Vec<[S; D]>, Vec<[S; D]>, Vec<S>, GridSprings<S>
 /// particle pinned, random positions and velocities; the grid and the same springs as a list.
 fn case<S: Scalar, const D: usize>(rows: usize, cols: usize, offset: usize, seed: u64) -> Case<S, D> {
     let n = offset + rows * cols + 1;
-    let mut rng = Lcg(seed);
-    let mut vec = |scale: f64| -> Vec<[S; D]> { (0..n).map(|_| [(); D].map(|()| s(rng.next() * scale))).collect() };
+    // the seeds are small: spread them over the state
+    let mut rng = Xorshift(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1);
+    let mut vec =
+        |scale: f64| -> Vec<[S; D]> { (0..n).map(|_| [(); D].map(|()| s((rng.unit() * 2.0 - 1.0) * scale))).collect() };
     let (x, v) = (vec(0.5), vec(0.5));
     let m: Vec<S> = (0..n).map(|i| if i % 3 == 1 { S::ZERO } else { S::ONE }).collect();
     let (k, b) = (s(1.5), s(0.25));
@@ -73,8 +67,8 @@ fn forces_agree<S: Scalar>(tol: f64) {
 
             let w: Vec<[S; 3]> = v.iter().rev().copied().collect();
             let (mut jg, mut jl) = (vec![[S::ZERO; 3]; x.len()], vec![[S::ZERO; 3]; x.len()]);
-            grid.jacobian_product(&state, s(0.5), s(0.25), &w, &mut jg).unwrap();
-            list.jacobian_product(&state, s(0.5), s(0.25), &w, &mut jl).unwrap();
+            grid.jacobian_product(&state, JacobianProduct { cx: s(0.5), cv: s(0.25), w: &w, out: &mut jg }).unwrap();
+            list.jacobian_product(&state, JacobianProduct { cx: s(0.5), cv: s(0.25), w: &w, out: &mut jl }).unwrap();
             let (jg, jl): (Vec<_>, Vec<_>) =
                 (jg.into_iter().map(to_f64).collect(), jl.into_iter().map(to_f64).collect());
             assert!(max_diff(&jg, &jl) <= tol, "{rows}x{cols}: Jacobian product differs");
@@ -779,11 +773,11 @@ per_scalar!(fused_terms_are_the_step {
 #[test]
 fn difference_form_is_more_accurate_than_four_x_minus_sum() {
     let n = 41;
-    let mut rng = Lcg(41);
+    let mut rng = Xorshift(41_u64.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1);
     let x: Vec<[f32; 3]> = (0..n * n)
         .map(|p| {
             let (i, j) = ((p / n) as f64, (p % n) as f64);
-            [1.0 + i * 0.025, 1.0 + j * 0.025, 0.0].map(|c| (c + rng.next() * 1e-3) as f32)
+            [1.0 + i * 0.025, 1.0 + j * 0.025, 0.0].map(|c| (c + (rng.unit() * 2.0 - 1.0) * 1e-3) as f32)
         })
         .collect();
     let v = vec![[0.0_f32; 3]; x.len()];

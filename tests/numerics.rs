@@ -20,6 +20,7 @@ use motes::{
     AnchorSpring, BackwardEuler, Drag, DynSystem, ForwardEuler, Gravity, Heun, ImplicitMidpoint, Integrator, Midpoint,
     Particle, Rk4, Scalar, Spring, StepError, SymplecticEuler, VelocityVerlet,
 };
+use motes_testkit::rng::Xorshift;
 
 /// The resolution of `S` at magnitude `x`: one unit in the last place.
 fn ulp<S: Scalar>(x: f64) -> f64 {
@@ -145,15 +146,12 @@ struct Network {
     drag: f64,
 }
 
-/// The xorshift generator of the tests, on [0, 1) rounded to multiples of 2^-10.
-struct Rng(u64);
+/// The tests' generator, on [0, 1) rounded to multiples of 2^-10.
+struct Rng(Xorshift);
 
 impl Rng {
     fn unit(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        ((self.0 >> 11) % 1024) as f64 / 1024.0
+        self.0.unit_1024()
     }
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.unit()
@@ -168,7 +166,7 @@ const SEEDS: [u64; 6] = [0x9e37_79b9, 0x2545_f491, 0x6c8e_9cf5, 0x1b87_3593, 0xc
 
 impl Network {
     fn random(seed: u64) -> Self {
-        let mut rng = Rng(seed.wrapping_mul(0x2545_f491_4f6c_dd1d) | 1);
+        let mut rng = Rng(Xorshift(seed.wrapping_mul(0x2545_f491_4f6c_dd1d) | 1));
         for _ in 0..8 {
             rng.unit();
         }

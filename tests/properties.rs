@@ -2,9 +2,7 @@
 
 mod common;
 
-#[path = "../fuzz/src/step.rs"]
-#[allow(dead_code, unused_macros, clippy::all, clippy::pedantic)]
-mod harness;
+use motes_testkit::fuzz::step as harness;
 
 use fixed::types::I16F16;
 use motes::{AnchorSpring, Drag, DynSystem, ForwardEuler, Gravity, Particle, Scalar, Spring, StepError};

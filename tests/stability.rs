@@ -7,6 +7,7 @@ use motes::{
     AnchorSpring, BackwardEuler, DynSystem, ForwardEuler, Guarded, Heun, Integrator, Midpoint, Particle, Rk4,
     StabilityBounds, StepError, SymplecticEuler, System, VelocityVerlet,
 };
+use motes_testkit::rng::Xorshift;
 
 type Osc = System<f64, [AnchorSpring<f64, 1>; 1], 1, 1, 6>;
 
@@ -208,15 +209,9 @@ fn step_matrix<I: Integrator<f64, 1> + Default>(h: f64, w2: f64, beta: f64) -> [
 #[test]
 fn amplification_matrices_are_the_kernels_steps() {
     fn check<I: Integrator<f64, 1> + Default>() {
-        let mut seed = 0x1234_5678_u64;
+        let mut rng = Xorshift(0x1234_5678);
         for _ in 0..200 {
-            let mut next = || {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                (seed >> 11) as f64 / (1u64 << 53) as f64
-            };
-            let (h, w2, beta) = (next() * 0.5, next() * 40.0, next() * 4.0);
+            let (h, w2, beta) = (rng.unit() * 0.5, rng.unit() * 40.0, rng.unit() * 4.0);
             let want = step_matrix::<I>(h, w2, beta);
             let got = I::amplification(h, w2, beta).unwrap();
             for (g, w) in got.iter().flatten().zip(want.iter().flatten()) {

@@ -1,14 +1,8 @@
 //! Stable regression tests for the `scenario` fuzz target: every recorded input replayed through
-//! the same harness (`fuzz/src/scenario.rs`), and the harness's invariants as proptest
+//! the same harness (`motes_testkit::fuzz::scenario`), and the harness's invariants as proptest
 //! properties (never a panic; every rejection names a field or a line).
 
-#[path = "../../fuzz/src/step.rs"]
-#[allow(dead_code, unused_macros, clippy::all, clippy::pedantic)]
-mod step;
-
-#[path = "../../fuzz/src/scenario.rs"]
-#[allow(dead_code, clippy::all, clippy::pedantic)]
-mod scenario;
+use motes_testkit::fuzz::scenario;
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};

@@ -5,7 +5,7 @@
 #![no_std]
 #![no_main]
 
-mod scenarios;
+use motes_testkit::scenarios;
 
 #[cfg(feature = "defmt")]
 use defmt_semihosting as _;
@@ -139,7 +139,7 @@ fn main() -> ! {
     #[cfg(feature = "defmt")]
     defmt::info!("motes firmware: {=str}", "start");
     let mut ok = true;
-    scenarios::all(&mut |name, result| match result {
+    scenarios::all::<{ !cfg!(feature = "board-microbit") }>(&mut |name, result| match result {
         Ok(d) => hprintln!("digest {} {:08x}", name, d),
         Err(e) => {
             ok = false;

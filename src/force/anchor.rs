@@ -1,6 +1,6 @@
 //! A damped Hookean spring from one particle to a fixed point.
 
-use super::{DampingProfile, Derivative, Element, State, add_row, non_negative, overflow, read, slot};
+use super::{DampingProfile, Derivative, Element, JacobianProduct, State, add_row, non_negative, overflow, read, slot};
 use crate::vector::half;
 use crate::vector::{add, dot, scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
@@ -119,15 +119,9 @@ impl<S: Scalar, const D: usize> Element<S, D> for AnchorSpring<S, D> {
         half(self.stiffness.checked_mul(dot(d, d).ok_or(e)?).ok_or(e)?).ok_or(e)
     }
 
-    fn jacobian_product(
-        &self,
-        _: &State<'_, S, D>,
-        cx: S,
-        cv: S,
-        w: &[[S; D]],
-        out: &mut [[S; D]],
-    ) -> Result<(), StepError> {
+    fn jacobian_product(&self, _: &State<'_, S, D>, product: JacobianProduct<'_, S, D>) -> Result<(), StepError> {
         // df/dx = -k I, df/dv = -b I
+        let JacobianProduct { cx, cv, w, out } = product;
         let i = self.particle;
         let e = overflow(i);
         let c =

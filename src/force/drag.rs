@@ -1,6 +1,6 @@
 //! Linear drag.
 
-use super::{DampingProfile, Derivative, Force, State, add_row, non_negative, overflow};
+use super::{DampingProfile, Derivative, Force, JacobianProduct, State, add_row, non_negative, overflow};
 use crate::kernel::{Kernel, Pointwise};
 use crate::vector::{scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
@@ -61,15 +61,9 @@ impl<S: Scalar, const D: usize> Force<S, D> for Drag<S> {
         Kernel::Pointwise(Pointwise::drag(self.coefficient))
     }
 
-    fn jacobian_product(
-        &self,
-        _: &State<'_, S, D>,
-        _: S,
-        cv: S,
-        w: &[[S; D]],
-        out: &mut [[S; D]],
-    ) -> Result<(), StepError> {
+    fn jacobian_product(&self, _: &State<'_, S, D>, product: JacobianProduct<'_, S, D>) -> Result<(), StepError> {
         // df/dv = -c I
+        let JacobianProduct { cv, w, out, .. } = product;
         let c = cv.checked_mul(self.coefficient).ok_or(StepError::Overflow { particle: None })?;
         for (i, (o, w)) in out.iter_mut().zip(w).enumerate() {
             *o = sub(*o, scale(c, *w).ok_or(overflow(i))?).ok_or(overflow(i))?;

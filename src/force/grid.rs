@@ -1,7 +1,7 @@
 //! The 4-neighbour lattice as a force: its physics (energy, Jacobian, the advisor's bounds);
 //! its stencil is in the kernel layer.
 
-use super::{DampingProfile, Derivative, Force, State, half, overflow};
+use super::{DampingProfile, Derivative, Force, JacobianProduct, State, half, overflow};
 use crate::kernel::{GridSprings, Kernel, Pointwise};
 use crate::{ConfigError, Scalar, StepError};
 
@@ -41,14 +41,8 @@ impl<S: Scalar, const D: usize> Force<S, D> for GridSprings<S> {
         Ok(total)
     }
 
-    fn jacobian_product(
-        &self,
-        _state: &State<'_, S, D>,
-        cx: S,
-        cv: S,
-        w: &[[S; D]],
-        out: &mut [[S; D]],
-    ) -> Result<(), StepError> {
+    fn jacobian_product(&self, _state: &State<'_, S, D>, product: JacobianProduct<'_, S, D>) -> Result<(), StepError> {
+        let JacobianProduct { cx, cv, w, out } = product;
         let e = StepError::Overflow { particle: None };
         let kx = cx.checked_mul(self.stiffness).ok_or(e)?;
         let bv = cv.checked_mul(self.damping).ok_or(e)?;

@@ -125,8 +125,8 @@ pub trait Force<S: Scalar, const D: usize> {
         Ok(S::ZERO)
     }
 
-    /// Adds `cx (df/dx) w + cv (df/dv) w` to `out`: the force-Jacobian products the implicit
-    /// integrators need (Baraff and Witkin 1998). Built-in springs make `df/dx` negative
+    /// Adds `cx (df/dx) w + cv (df/dv) w` to `out` (the fields of [`JacobianProduct`]): the
+    /// force-Jacobian products the implicit integrators need (Baraff and Witkin 1998). Built-in springs make `df/dx` negative
     /// semi-definite (the usual fix: a compressed spring's transverse stiffness is clamped to
     /// zero) and omit the position derivative of axial damping.
     ///
@@ -137,15 +137,8 @@ pub trait Force<S: Scalar, const D: usize> {
     /// # Errors
     ///
     /// As [`accumulate`](Self::accumulate).
-    fn jacobian_product(
-        &self,
-        state: &State<'_, S, D>,
-        cx: S,
-        cv: S,
-        w: &[[S; D]],
-        out: &mut [[S; D]],
-    ) -> Result<(), StepError> {
-        let _ = (state, cx, cv, w, out);
+    fn jacobian_product(&self, state: &State<'_, S, D>, product: JacobianProduct<'_, S, D>) -> Result<(), StepError> {
+        let _ = (state, product);
         Ok(())
     }
 
@@ -169,6 +162,43 @@ pub trait Force<S: Scalar, const D: usize> {
     /// (drag). `None`, the default, for a force with neither stiffness nor damping.
     fn damping_profile(&self) -> Option<DampingProfile> {
         None
+    }
+}
+
+/// A force-Jacobian product to add to, `out += cx (df/dx) w + cv (df/dv) w`: what the implicit
+/// integrators ask of a force ([`Force::jacobian_product`]).
+///
+/// # Examples
+///
+/// ```
+/// use motes::{AnchorSpring, Force, JacobianProduct, State};
+/// use motes::fixed::types::I16F16;
+/// let spring = AnchorSpring::new(0, [I16F16::ZERO], I16F16::lit("4"), I16F16::lit("0.5"))?;
+/// let (x, v, m) = ([[I16F16::ONE]], [[I16F16::ZERO]], [I16F16::ONE]);
+/// let (w, mut out) = ([[I16F16::ONE]], [[I16F16::ZERO]]);
+/// // df/dx = -k, df/dv = -b: out = 1 * (-4) + 2 * (-0.5)
+/// let product = JacobianProduct { cx: I16F16::ONE, cv: I16F16::lit("2"), w: &w, out: &mut out };
+/// [spring].jacobian_product(&State { position: &x, velocity: &v, mass: &m }, product)?;
+/// assert_eq!(out, [[I16F16::lit("-5")]]);
+/// # Ok::<(), motes::Error>(())
+/// ```
+#[derive(Debug)]
+pub struct JacobianProduct<'a, S, const D: usize> {
+    /// Coefficient of the position derivative `df/dx`.
+    pub cx: S,
+    /// Coefficient of the velocity derivative `df/dv`.
+    pub cv: S,
+    /// The vector the derivatives multiply, one `D`-vector per particle.
+    pub w: &'a [[S; D]],
+    /// Where the product is added, one `D`-vector per particle.
+    pub out: &'a mut [[S; D]],
+}
+
+impl<S: Copy, const D: usize> JacobianProduct<'_, S, D> {
+    /// The same product, borrowed for a shorter time: to hand it to several forces in turn
+    /// (each adds its part to `out`).
+    pub fn reborrow(&mut self) -> JacobianProduct<'_, S, D> {
+        JacobianProduct { cx: self.cx, cv: self.cv, w: self.w, out: self.out }
     }
 }
 
@@ -352,15 +382,8 @@ macro_rules! delegate_force {
         fn potential_energy(&$self, state: &State<'_, S, D>) -> Result<S, StepError> {
             $inner.potential_energy(state)
         }
-        fn jacobian_product(
-            &$self,
-            state: &State<'_, S, D>,
-            cx: S,
-            cv: S,
-            w: &[[S; D]],
-            out: &mut [[S; D]],
-        ) -> Result<(), StepError> {
-            $inner.jacobian_product(state, cx, cv, w, out)
+        fn jacobian_product(&$self, state: &State<'_, S, D>, product: JacobianProduct<'_, S, D>) -> Result<(), StepError> {
+            $inner.jacobian_product(state, product)
         }
         fn row_bounds(&$self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
             $inner.row_bounds(state, derivative, rows)
@@ -405,15 +428,8 @@ macro_rules! impl_tuple {
                     .ok_or(StepError::Overflow { particle: None })?;)+
                 Ok(total)
             }
-            fn jacobian_product(
-                &self,
-                state: &State<'_, S, D>,
-                cx: S,
-                cv: S,
-                w: &[[S; D]],
-                out: &mut [[S; D]],
-            ) -> Result<(), StepError> {
-                $(self.$idx.jacobian_product(state, cx, cv, w, out)?;)+
+            fn jacobian_product(&self, state: &State<'_, S, D>, mut product: JacobianProduct<'_, S, D>) -> Result<(), StepError> {
+                $(self.$idx.jacobian_product(state, product.reborrow())?;)+
                 Ok(())
             }
             fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
@@ -475,14 +491,7 @@ pub trait Element<S: Scalar, const D: usize> {
     /// # Errors
     ///
     /// As [`Force::jacobian_product`].
-    fn jacobian_product(
-        &self,
-        state: &State<'_, S, D>,
-        cx: S,
-        cv: S,
-        w: &[[S; D]],
-        out: &mut [[S; D]],
-    ) -> Result<(), StepError>;
+    fn jacobian_product(&self, state: &State<'_, S, D>, product: JacobianProduct<'_, S, D>) -> Result<(), StepError>;
     /// Adds the element's block-Gershgorin row bounds.
     ///
     /// # Errors
@@ -508,12 +517,9 @@ impl<S: Scalar, const D: usize, T: Element<S, D>> Force<S, D> for [T] {
     fn jacobian_product(
         &self,
         state: &State<'_, S, D>,
-        cx: S,
-        cv: S,
-        w: &[[S; D]],
-        out: &mut [[S; D]],
+        mut product: JacobianProduct<'_, S, D>,
     ) -> Result<(), StepError> {
-        self.iter().try_for_each(|e| e.jacobian_product(state, cx, cv, w, out))
+        self.iter().try_for_each(|e| e.jacobian_product(state, product.reborrow()))
     }
     fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
         self.iter().try_for_each(|e| e.row_bounds(state, derivative, rows))

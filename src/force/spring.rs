@@ -1,6 +1,6 @@
 //! Springs between two particles.
 
-use super::{DampingProfile, Derivative, Element, State, add_row, non_negative, overflow, read, slot};
+use super::{DampingProfile, Derivative, Element, JacobianProduct, State, add_row, non_negative, overflow, read, slot};
 use crate::vector::half;
 use crate::vector::{add, dot, scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
@@ -244,14 +244,8 @@ impl<S: Scalar, const D: usize> Element<S, D> for Spring<S> {
         half(self.stiffness.checked_mul(stretch2).ok_or(e)?).ok_or(e)
     }
 
-    fn jacobian_product(
-        &self,
-        state: &State<'_, S, D>,
-        cx: S,
-        cv: S,
-        w: &[[S; D]],
-        out: &mut [[S; D]],
-    ) -> Result<(), StepError> {
+    fn jacobian_product(&self, state: &State<'_, S, D>, product: JacobianProduct<'_, S, D>) -> Result<(), StepError> {
+        let JacobianProduct { cx, cv, w, out } = product;
         let (a, b) = (self.a, self.b);
         let e = overflow(a);
         let d = sub(read(state.position, a)?, read(state.position, b)?).ok_or(e)?;

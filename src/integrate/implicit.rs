@@ -4,7 +4,7 @@
 
 use super::{Integrator, Scheme, Workspace, axpy, buffers, commit, halve, overflow};
 use crate::vector::{add_scaled, dot, scale, sub};
-use crate::{Force, Scalar, State, StepError};
+use crate::{Force, JacobianProduct, Scalar, State, StepError};
 
 /// Iteration caps and tolerances of the implicit solve.
 ///
@@ -374,7 +374,7 @@ fn cg_trial<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     for (ap, (p, &m)) in ap.iter_mut().zip(p.iter().zip(state.mass)) {
         *ap = scale(m, *p)?;
     }
-    forces.jacobian_product(&state, cx, cv, p, ap).ok()?;
+    forces.jacobian_product(&state, JacobianProduct { cx, cv, w: p, out: ap }).ok()?;
     for (ap, &m) in ap.iter_mut().zip(state.mass) {
         if m == S::ZERO {
             *ap = [S::ZERO; D];

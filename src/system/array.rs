@@ -17,6 +17,19 @@ use crate::{ConfigError, Force, Particle, Scalar, State, StepError};
 ///
 /// Memory: `(2 + K) * N * D * size_of::<S>() + 2 * N * size_of::<S>() + size_of::<F>()` bytes.
 ///
+/// A step with an integrator that needs more buffers than `K` does not build, and the error
+/// says the numbers and the fix (`cargo build` reports it; `cargo check`, which does not
+/// instantiate generic code, cannot):
+///
+/// ```compile_fail
+/// use motes::{Drag, Particle, Rk4, System};
+/// let mut sys = System::new([Particle::free([0.0_f32], [1.0], 1.0)?], Drag::new(0.1)?)?;
+/// // error: this System has K = 1 scratch buffers, fewer than the 5 that the integrator rk4
+/// // needs: build it with `.with_scratch::<5>()` or as `System<S, F, N, D, 5>`
+/// sys.step(&mut Rk4, 0.1)?;
+/// # Ok::<(), motes::Error>(())
+/// ```
+///
 /// # Examples
 ///
 /// ```
@@ -194,7 +207,21 @@ impl<S: Scalar, const N: usize, const D: usize, const K: usize> Buffers<S, D> fo
         dt: S,
     ) -> Result<(), StepError> {
         const {
-            assert!(K >= I::SCRATCH, "System's K is smaller than the integrator's SCRATCH");
+            if K < I::SCRATCH {
+                let message = CompileMessage::new()
+                    .text("this System has K = ")
+                    .number(K)
+                    .text(" scratch buffers, fewer than the ")
+                    .number(I::SCRATCH)
+                    .text(" that the integrator ")
+                    .text(I::NAME)
+                    .text(" needs: build it with `.with_scratch::<")
+                    .number(I::SCRATCH)
+                    .text(">()` or as `System<S, F, N, D, ")
+                    .number(I::SCRATCH)
+                    .text(">`");
+                panic!("{}", message.as_str());
+            }
         };
         let ws = Workspace {
             position: &mut self.position,
@@ -204,5 +231,56 @@ impl<S: Scalar, const N: usize, const D: usize, const K: usize> Buffers<S, D> fo
             scratch: self.scratch.as_flattened_mut(),
         };
         integrator.step(ws, forces, dt)
+    }
+}
+
+/// A compile-time error message with numbers in it (a `const` panic cannot format them):
+/// text and decimal numbers appended into a fixed buffer, cut at its end.
+struct CompileMessage {
+    bytes: [u8; 256],
+    len: usize,
+}
+
+impl CompileMessage {
+    const fn new() -> Self {
+        Self { bytes: [0; 256], len: 0 }
+    }
+
+    const fn text(mut self, text: &str) -> Self {
+        let text = text.as_bytes();
+        let mut i = 0;
+        while i < text.len() && self.len < self.bytes.len() {
+            self.bytes[self.len] = text[i];
+            (self.len, i) = (self.len + 1, i + 1);
+        }
+        self
+    }
+
+    const fn number(mut self, mut value: usize) -> Self {
+        let (mut digits, mut count) = ([0_u8; 20], 0);
+        loop {
+            digits[count] = b"0123456789"[value % 10];
+            (value, count) = (value / 10, count + 1);
+            if value == 0 {
+                break;
+            }
+        }
+        while count > 0 && self.len < self.bytes.len() {
+            count -= 1;
+            self.bytes[self.len] = digits[count];
+            self.len += 1;
+        }
+        self
+    }
+
+    const fn as_str(&self) -> &str {
+        // cut at a character boundary if the buffer filled up inside one
+        let mut len = self.len;
+        loop {
+            match core::str::from_utf8(self.bytes.split_at(len).0) {
+                Ok(text) => return text,
+                Err(_) => len -= 1,
+            }
+        }
     }
 }

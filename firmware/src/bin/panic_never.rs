@@ -5,9 +5,7 @@
 #![no_std]
 #![no_main]
 
-#[path = "../scenarios.rs"]
-#[allow(dead_code)]
-mod scenarios;
+use motes_testkit::scenarios;
 
 use core::hint::black_box;
 use core::panic::PanicInfo;

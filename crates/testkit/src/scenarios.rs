@@ -1,8 +1,8 @@
 //! The scenarios the firmware runs on every board and the host test runs on the PC: a damped
 //! oscillator and an 8 x 8 lattice (zero-rest-length springs, pinned boundary, lifted centre),
 //! in f32 and Q16.16, with Forward Euler and a higher-order integrator. Each reports an FNV-1a
-//! digest of the raw bits of its final state. Pure `no_std` code over `motes`; included by the
-//! host test with `#[path]`.
+//! digest of the raw bits of its final state. Pure `no_std` code over `motes`, which the host
+//! test (`tests/firmware_digests.rs`) runs too.
 
 use fixed::types::I16F16;
 use motes::{AnchorSpring, ForwardEuler, Integrator, Midpoint, Particle, Rk4, Scalar, Spring, StepError, System};
@@ -123,8 +123,9 @@ pub fn lattice_run<S: RawBits, I: Integrator<S, 3>, const K: usize>(mut integrat
     Ok(digest(sys.positions(), sys.velocities()))
 }
 
-/// Runs every scenario, reporting `(name, digest or error)`.
-pub fn all(report: &mut dyn FnMut(&str, Result<u32, StepError>)) {
+/// Runs every scenario, reporting `(name, digest or error)`; with `LARGE` also the one that
+/// needs more RAM than a 16 KiB board has.
+pub fn all<const LARGE: bool>(report: &mut dyn FnMut(&str, Result<u32, StepError>)) {
     report("oscillator-f32-forward-euler", oscillator::<f32, _>(ForwardEuler));
     report("oscillator-f32-rk4", oscillator::<f32, _>(Rk4));
     report("oscillator-q16.16-forward-euler", oscillator::<I16F16, _>(ForwardEuler));
@@ -135,6 +136,7 @@ pub fn all(report: &mut dyn FnMut(&str, Result<u32, StepError>)) {
     report("lattice-q16.16-forward-euler", lattice_run::<I16F16, _, 1>(ForwardEuler));
     // The Cortex-M0 board's 16 KiB of RAM cannot hold this one (3 scratch buffers, Q16.16's
     // deeper step) next to the construction's temporaries; see the README.
-    #[cfg(not(feature = "board-microbit"))]
-    report("lattice-q16.16-midpoint", lattice_run::<I16F16, _, 3>(Midpoint));
+    if LARGE {
+        report("lattice-q16.16-midpoint", lattice_run::<I16F16, _, 3>(Midpoint));
+    }
 }

@@ -1,6 +1,5 @@
-//! Shared set-up of the benchmarks: the seed's lattice exactly as `../shared/bench/*.cpp`
+//! The benchmarks' lattice exactly as the C++ reference kernels (`../shared/bench/*.cpp`)
 //! builds it, and the naive Rust baseline the issue asks for.
-#![allow(dead_code)]
 
 use motes::{Particle, Scalar, Spring};
 

@@ -141,7 +141,7 @@ pub fn structured(u: &mut Unstructured<'_>) -> Result<()> {
 /// NUL byte split into `--set` arguments) or the structured generator.
 pub fn scenario(data: &[u8]) {
     match data.split_first() {
-        Some((0, rest)) => crate::step::run(rest, structured),
+        Some((0, rest)) => super::step::run(rest, structured),
         Some((_, rest)) => {
             let text = String::from_utf8_lossy(rest);
             let (body, sets) = text.split_once('\0').unwrap_or((&text, ""));

@@ -1,0 +1,5 @@
+//! Harnesses of the fuzz targets (see `fuzz/README.md`), shared with the regression tests.
+
+#[cfg(feature = "cli")]
+pub mod scenario;
+pub mod step;
