@@ -117,6 +117,7 @@ impl StabilityBounds {
 /// (infinity when it has none or it is not finite). The eigenvalues come from
 /// `(a - d)^2 + 4 b c`, not `trace^2 - 4 det`: for a mode of a free direction (`w2 = 0`) the
 /// latter cancels to rounding noise and puts the neutral eigenvalue 1 at `1 + 1e-10`.
+#[inline(never)]
 fn spectral_radius<I: Scheme>(w2: f64, beta: f64, h: f64) -> f64 {
     let Some([[a, b], [c, d]]) = I::amplification(h, w2, beta) else {
         return f64::INFINITY;
@@ -134,6 +135,7 @@ fn spectral_radius<I: Scheme>(w2: f64, beta: f64, h: f64) -> f64 {
 }
 
 /// The first `h > 0` at which `I` becomes unstable on the mode `(w2, beta)`.
+#[inline(never)]
 fn mode_limit<I: Scheme>(w2: f64, beta: f64) -> f64 {
     // 1e-12 absorbs rounding for the symplectic schemes, whose radius is exactly 1 undamped.
     let stable = |h: f64| spectral_radius::<I>(w2, beta, h) <= 1.0 + 1e-12;

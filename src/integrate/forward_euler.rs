@@ -89,9 +89,9 @@ pub(crate) fn euler<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, const SY
             let nv = kick(*v, dt, w, *fi).ok_or(overflow_at(i))?;
             (nv, add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v }).ok_or(overflow_at(i))?)
         } else {
-            let (nv, b) = kick_flagged(*v, dt, w, *fi);
-            let (nx, c) = add_scaled_flagged(*x, dt, if SYMPLECTIC { nv } else { *v });
-            overflow |= b | c;
+            let (nv, kick_overflowed) = kick_flagged(*v, dt, w, *fi);
+            let (nx, drift_overflowed) = add_scaled_flagged(*x, dt, if SYMPLECTIC { nv } else { *v });
+            overflow |= kick_overflowed | drift_overflowed;
             (nv, nx)
         };
         if EARLY_EXIT {
@@ -167,13 +167,17 @@ pub(crate) fn euler_into<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, con
         if range.start != done || range.len() != block.len() {
             return Err(gap);
         }
-        let (x, v) = (position.get(range.clone()).ok_or(gap)?, velocity.get(range.clone()).ok_or(gap)?);
-        let w = inv_mass.get(range.clone()).ok_or(gap)?;
+        let part = Block {
+            position: position.get(range.clone()).ok_or(gap)?,
+            velocity: velocity.get(range.clone()).ok_or(gap)?,
+            inv_mass: inv_mass.get(range.clone()).ok_or(gap)?,
+            force: block,
+        };
         let to_x = next_position.get_mut(range.clone()).ok_or(gap)?;
         let to_v = next_velocity.get_mut(range.clone()).ok_or(gap)?;
         // Local flags (the captured ones are written once per block), so that the loop
         // keeps them in registers and vectorises.
-        let (ok, k, o) = update_block::<S, D, SYMPLECTIC>(range.start, (x, v, w, block), (to_x, to_v), dt)?;
+        let (ok, k, o) = update_block::<S, D, SYMPLECTIC>(range.start, part, (to_x, to_v), dt)?;
         finite &= ok;
         key = key.max(k);
         overflow |= o;
@@ -202,10 +206,11 @@ pub(crate) fn euler_into<S: Scalar, const D: usize, F: Force<S, D> + ?Sized, con
 #[inline(always)]
 fn update_block<S: Scalar, const D: usize, const SYMPLECTIC: bool>(
     first: usize,
-    (x, v, w, f): Block<'_, S, D>,
+    block: Block<'_, S, D>,
     (to_x, to_v): (&mut [[S; D]], &mut [[S; D]]),
     dt: S,
 ) -> Result<(bool, u32, bool), StepError> {
+    let Block { position: x, velocity: v, inv_mass: w, force: f } = block;
     let (mut finite, mut key, mut overflow) = (true, 0, false);
     let out = to_x.iter_mut().zip(to_v.iter_mut());
     for (i, ((to_x, to_v), (((x, v), &w), fi))) in (first..).zip(out.zip(x.iter().zip(v).zip(w).zip(f))) {
@@ -213,9 +218,9 @@ fn update_block<S: Scalar, const D: usize, const SYMPLECTIC: bool>(
             let nv = kick(*v, dt, w, *fi).ok_or(overflow_at(i))?;
             (nv, add_scaled(*x, dt, if SYMPLECTIC { nv } else { *v }).ok_or(overflow_at(i))?)
         } else {
-            let (nv, b) = kick_flagged(*v, dt, w, *fi);
-            let (nx, c) = add_scaled_flagged(*x, dt, if SYMPLECTIC { nv } else { *v });
-            overflow |= b | c;
+            let (nv, kick_overflowed) = kick_flagged(*v, dt, w, *fi);
+            let (nx, drift_overflowed) = add_scaled_flagged(*x, dt, if SYMPLECTIC { nv } else { *v });
+            overflow |= kick_overflowed | drift_overflowed;
             (nv, nx)
         };
         if EARLY_EXIT {
@@ -230,7 +235,13 @@ fn update_block<S: Scalar, const D: usize, const SYMPLECTIC: bool>(
 }
 
 /// One block's positions, velocities, inverse masses and forces.
-type Block<'a, S, const D: usize> = (&'a [[S; D]], &'a [[S; D]], &'a [S], &'a [[S; D]]);
+#[derive(Clone, Copy)]
+struct Block<'a, S, const D: usize> {
+    position: &'a [[S; D]],
+    velocity: &'a [[S; D]],
+    inv_mass: &'a [S],
+    force: &'a [[S; D]],
+}
 
 /// Whether pass 1 returns at the first overflow (checked operations) instead of carrying
 /// overflow flags, and checks finiteness with a boolean instead of the maximum of

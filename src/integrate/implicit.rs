@@ -84,24 +84,30 @@ impl<S: Scalar> Default for SolverSettings<S> {
     }
 }
 
-/// The state at the start of the step: positions, velocities, masses, inverse masses.
-type Frozen<'a, S, const D: usize> = (&'a [[S; D]], &'a [[S; D]], &'a [S], &'a [S]);
+/// The state at the start of the step, which the Newton iterations hold fixed.
+#[derive(Clone, Copy)]
+struct Frozen<'a, S, const D: usize> {
+    position: &'a [[S; D]],
+    velocity: &'a [[S; D]],
+    mass: &'a [S],
+    inv_mass: &'a [S],
+}
 
 /// Solves one backward-Euler step of length `h`: on success `vn` holds `v'` and `xn` holds
 /// `x + h v'`. Uses four more buffers. Returns the Newton iterations used.
 #[allow(clippy::too_many_arguments)]
 fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     settings: &SolverSettings<S>,
-    (position, velocity, mass, inv_mass): Frozen<'_, S, D>,
+    frozen: Frozen<'_, S, D>,
     forces: &F,
     h: S,
     [vn, xn, f, r, p, dv]: [&mut [[S; D]]; 6],
 ) -> Result<u32, StepError> {
+    let Frozen { velocity, mass, .. } = frozen;
     let none = StepError::Overflow { particle: None };
     let h2 = h.checked_mul(h).ok_or(none)?;
     let (cx, cv) = (S::ZERO.checked_sub(h2).ok_or(none)?, S::ZERO.checked_sub(h).ok_or(none)?);
     vn.copy_from_slice(velocity.get(..vn.len()).ok_or(none)?);
-    let frozen = (position, velocity, mass, inv_mass);
     let not_converged = StepError::NotConverged { iterations: settings.newton_iterations };
     // Residual at the last accepted iterate, and halvings of the current Newton step so far.
     let mut accepted: Option<S> = None;
@@ -218,12 +224,13 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 /// `floor_i = eps`; floats: `eps (|h f_i| + |m_i (vn_i - v_i)|)`), with the scale the tolerance applies to: `max(1, max |vn_i|)` for
 /// floats (relative precision), 1 for fixed point (absolute resolution).
 fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
-    (position, velocity, mass, inv_mass): Frozen<'_, S, D>,
+    frozen: Frozen<'_, S, D>,
     forces: &F,
     h: S,
     vn: &[[S; D]],
     [xn, f, r]: [&mut [[S; D]]; 3],
 ) -> Result<(S, S), StepError> {
+    let Frozen { position, velocity, mass, inv_mass } = frozen;
     for (i, ((xn, vn), x)) in xn.iter_mut().zip(vn.iter()).zip(position).enumerate() {
         *xn = axpy(*x, h, *vn).ok_or(overflow(i))?;
     }
@@ -322,7 +329,9 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         if rr <= stop || rr == S::ZERO || top.is_none_or(|l| l <= floor) {
             break;
         }
-        let Some((alpha, next)) = cg_trial(state, forces, (cx, cv), rr, (r, p, ap, dv)) else {
+        let Some((alpha, next)) =
+            cg_trial(state, forces, (cx, cv), rr, Trial { residual: r, direction: p, product: ap, iterate: dv })
+        else {
             break;
         };
         let stagnant = next > best && top.is_none_or(|l| l <= noise);
@@ -360,7 +369,12 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 }
 
 /// The CG residual, direction, product buffer and iterate of a trial iteration.
-type Trial<'a, S, const D: usize> = (&'a [[S; D]], &'a [[S; D]], &'a mut [[S; D]], &'a [[S; D]]);
+struct Trial<'a, S, const D: usize> {
+    residual: &'a [[S; D]],
+    direction: &'a [[S; D]],
+    product: &'a mut [[S; D]],
+    iterate: &'a [[S; D]],
+}
 
 /// One CG iteration computed without being taken: `ap = A p`, the step `alpha = rr / p.Ap`
 /// (`rr = r.r`) and the next residual's `r.r`, or `None` when an operation overflows or `p.Ap <= 0`.
@@ -369,8 +383,9 @@ fn cg_trial<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     forces: &F,
     (cx, cv): (S, S),
     rr: S,
-    (r, p, ap, dv): Trial<'_, S, D>,
+    trial: Trial<'_, S, D>,
 ) -> Option<(S, S)> {
+    let Trial { residual: r, direction: p, product: ap, iterate: dv } = trial;
     for (ap, (p, &m)) in ap.iter_mut().zip(p.iter().zip(state.mass)) {
         *ap = scale(m, *p)?;
     }
@@ -547,7 +562,7 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for BackwardEuler<S> {
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {
         let Workspace { position, velocity, mass, inv_mass, scratch } = ws;
         let [vn, xn, f, r, p, dv] = buffers::<S, D, 6>(scratch, position.len())?;
-        let state = (&*position, &*velocity, mass, inv_mass);
+        let state = Frozen { position: &*position, velocity: &*velocity, mass, inv_mass };
         let iterations = solve(&self.settings, state, forces, dt, [&mut *vn, &mut *xn, f, r, p, dv])?;
         // `solve` left v' in vn and x + dt v' in xn.
         commit(position, velocity, xn, vn)?;
@@ -622,7 +637,7 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ImplicitMidpoint<S> {
     fn step<F: Force<S, D> + ?Sized>(&mut self, ws: Workspace<'_, S, D>, forces: &F, dt: S) -> Result<(), StepError> {
         let Workspace { position, velocity, mass, inv_mass, scratch } = ws;
         let [vm, xn, f, r, p, dv] = buffers::<S, D, 6>(scratch, position.len())?;
-        let state = (&*position, &*velocity, mass, inv_mass);
+        let state = Frozen { position: &*position, velocity: &*velocity, mass, inv_mass };
         let iterations = solve(&self.settings, state, forces, halve(dt)?, [&mut *vm, &mut *xn, f, r, p, dv])?;
         let two = S::ONE.checked_add(S::ONE).ok_or(StepError::Overflow { particle: None })?;
         for (i, ((vm, xn), (x, v))) in

@@ -12,6 +12,15 @@ const COLS: usize = 6;
 const N: usize = ROWS * COLS;
 const M: usize = Cloth::<I16F16>::spring_count(ROWS, COLS, Links::STRUCTURAL_SHEAR);
 type Forces = ([Spring<I16F16>; M], Gravity<I16F16, 3>, Drag<I16F16>);
+
+// Parameters as constants: `I16F16::lit` in a `const` is parsed by the compiler (called at run
+// time, it links a decimal parser of about 9 KB).
+const SPACING: I16F16 = I16F16::lit("0.1");
+const MASS: I16F16 = I16F16::lit("0.05");
+const STIFFNESS: I16F16 = I16F16::lit("40");
+const DAMPING: I16F16 = I16F16::lit("0.1");
+const GRAVITY: [I16F16; 3] = [I16F16::ZERO, I16F16::lit("-9.81"), I16F16::ZERO];
+const DRAG: I16F16 = I16F16::lit("0.02");
 type Sim = System<I16F16, Forces, N, 3>;
 
 #[entry]
@@ -30,13 +39,13 @@ fn main() -> ! {
 }
 
 fn run(sim: &mut Sim) -> Result<(), Error> {
-    let cloth = Cloth::new(ROWS, COLS, I16F16::lit("0.1"), I16F16::lit("0.05"))?
-        .with_springs(I16F16::lit("40"), I16F16::lit("0.1"), Links::STRUCTURAL_SHEAR)?
+    let cloth = Cloth::new(ROWS, COLS, SPACING, MASS)?
+        .with_springs(STIFFNESS, DAMPING, Links::STRUCTURAL_SHEAR)?
         .with_pinned(Pin::TopRow);
     let forces = sim.forces_mut();
     cloth.write_springs(&mut forces.0)?;
-    forces.1 = Gravity::new([I16F16::ZERO, I16F16::lit("-9.81"), I16F16::ZERO])?;
-    forces.2 = Drag::new(I16F16::lit("0.02"))?;
+    forces.1 = Gravity::new(GRAVITY)?;
+    forces.2 = Drag::new(DRAG)?;
     sim.fill(|i| cloth.particle(i))?;
 
     // Half the advisor's largest stable step for symplectic Euler.
