@@ -46,6 +46,9 @@ enum Command {
         /// No progress bar or summary.
         #[arg(long)]
         quiet: bool,
+        /// Also say which kernel the forces run on.
+        #[arg(long, conflicts_with = "quiet")]
+        verbose: bool,
     },
     /// Validate a scenario without running it.
     Check {
@@ -159,7 +162,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             Ok(())
         }
         Command::Compare { scenario, set } => compare(&scenario, &set),
-        Command::Run { scenario, csv, usd, plot, out, no_output, set, quiet } => {
+        Command::Run { scenario, csv, usd, plot, out, no_output, set, quiet, verbose } => {
             let s = load(&scenario, &set)?;
             run::check(&s).map_err(|e| Failure::usage(&scenario, &e))?;
             let defaults = !no_output && csv.is_none() && usd.is_none() && plot.is_none();
@@ -213,6 +216,9 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             let outcome = run::run(&s, s.scalar, options).map_err(|e| Failure::usage(&scenario, &e))?;
             if let Some(b) = &bar {
                 b.finish_and_clear();
+            }
+            if verbose {
+                eprintln!("{}: kernel: {}", s.name, outcome.kernel);
             }
             if let Some(mut w) = csv_writer {
                 w.flush().map_err(|e| Failure::io("csv", &e))?;

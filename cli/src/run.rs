@@ -6,8 +6,8 @@ use std::io::Write;
 
 use fixed::types::{I8F24, I16F16};
 use motes::{
-    AnchorSpring, BackwardEuler, ConfigError, Drag, DynSystem, ForwardEuler, Gravity, Heun, ImplicitMidpoint,
-    Integrator, Midpoint, Particle, Rk4, Scalar, Spring, StepError, SymplecticEuler, VelocityVerlet,
+    AnchorSpring, BackwardEuler, ConfigError, Drag, DynSystem, Force, ForwardEuler, Gravity, GridSprings, Heun,
+    ImplicitMidpoint, Integrator, Midpoint, Particle, Rk4, Scalar, Spring, StepError, SymplecticEuler, VelocityVerlet,
 };
 
 use crate::lattice::Lattice;
@@ -72,6 +72,8 @@ pub struct Outcome {
     pub failure: Option<Failure>,
     /// The lattice, for face topology.
     pub lattice: Option<Lattice>,
+    /// The kernel the forces ran on (what `--verbose` prints).
+    pub kernel: &'static str,
 }
 
 /// What to do while running.
@@ -155,12 +157,11 @@ pub fn all_particles(scenario: &Scenario) -> (Vec<ParticleSpec>, Option<Lattice>
 /// A built system and its lattice.
 pub type Built<S, const D: usize> = (DynSystem<S, Forces<S, D>, D>, Option<Lattice>);
 
-/// Builds the system in `S` (after the lattice's initial relaxation).
-///
-/// # Errors
-///
-/// As [`run`].
-pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, D>, ScenarioError> {
+/// The scenario's particles in `S` (the lattice's nodes first, after its initial relaxation),
+/// and the lattice.
+fn particles<S: Scalar, const D: usize>(
+    scenario: &Scenario,
+) -> Result<(Vec<Particle<S, D>>, Option<Lattice>), ScenarioError> {
     let (mut specs, lattice) = all_particles(scenario);
     if let (Some(l), Some(spec)) = (&lattice, &scenario.lattice)
         && spec.relax > 0
@@ -174,10 +175,7 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
             }
         }
     }
-    let offset = lattice.as_ref().map_or(0, |l| l.particles.len());
-    let name = |i: usize, f: &str| {
-        if i < offset { format!("lattice node {i} {f}") } else { format!("particle[{}].{f}", i - offset) }
-    };
+    let name = |i: usize, f: &str| particle_field(lattice.as_ref(), i, f);
     let mut particles = Vec::with_capacity(specs.len());
     for (i, p) in specs.iter().enumerate() {
         let x = vector::<S, D>(&p.position, &name(i, "position"))?;
@@ -188,6 +186,22 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
         };
         particles.push(particle.map_err(|e| library(&name(i, "mass"), e))?);
     }
+    Ok((particles, lattice))
+}
+
+/// The name of particle `i`'s field `f` in errors: a lattice node or an explicit particle.
+fn particle_field(lattice: Option<&Lattice>, i: usize, f: &str) -> String {
+    let offset = lattice.map_or(0, |l| l.particles.len());
+    if i < offset { format!("lattice node {i} {f}") } else { format!("particle[{}].{f}", i - offset) }
+}
+
+/// Builds the system in `S` (after the lattice's initial relaxation).
+///
+/// # Errors
+///
+/// As [`run`].
+pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, D>, ScenarioError> {
+    let (particles, lattice) = particles::<S, D>(scenario)?;
     let mut springs = Vec::new();
     let lattice_springs = lattice.as_ref().map(|l| l.springs.clone()).unwrap_or_default();
     for (i, s) in lattice_springs.iter().chain(&scenario.springs).enumerate() {
@@ -221,6 +235,45 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
         .map_err(|e| library(&f("stiffness"), e))?;
         anchors.push(anchor);
     }
+    let (gravity, drag) = uniform::<S, D>(scenario)?;
+    let system = new_system(&particles, (springs, anchors, gravity, drag), lattice.as_ref())?;
+    Ok((system, lattice))
+}
+
+/// The forces of a lattice whose springs are all the scenario has: the library's lattice of
+/// zero-rest-length springs to the 4 neighbours, then gravity and drag.
+pub type GridForces<S, const D: usize> = (GridSprings<S>, Gravity<S, D>, Drag<S>);
+
+/// A system built on the lattice's kernel, and its lattice.
+pub type BuiltGrid<S, const D: usize> = (DynSystem<S, GridForces<S, D>, D>, Option<Lattice>);
+
+/// The scenario's system on the lattice's own kernel ([`GridSprings`], whose Euler steps fuse
+/// the force with the update), when the lattice's springs are all the springs: no `[[spring]]`
+/// and no `[[anchor]]`. The same physics as [`build`]'s spring list; the sums run in another
+/// order, so floating-point results agree to rounding (in fixed point, to the rounding of the
+/// products). `None` for any other scenario.
+///
+/// # Errors
+///
+/// As [`run`].
+pub fn build_grid<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Option<BuiltGrid<S, D>>, ScenarioError> {
+    let Some(spec) = scenario.lattice.as_ref() else { return Ok(None) };
+    if !spec.springs || !scenario.springs.is_empty() || !scenario.anchors.is_empty() {
+        return Ok(None);
+    }
+    let (particles, lattice) = particles::<S, D>(scenario)?;
+    let (rows, cols) = (spec.cells[0] + 1, spec.cells[1] + 1);
+    let k = scalar::<S>(spec.stiffness, "lattice.stiffness")?;
+    let b = scalar::<S>(spec.damping, "lattice.damping")?;
+    let grid =
+        GridSprings::new(rows, cols, k).and_then(|g| g.with_damping(b)).map_err(|e| library("lattice.stiffness", e))?;
+    let (gravity, drag) = uniform::<S, D>(scenario)?;
+    let system = new_system(&particles, (grid, gravity, drag), lattice.as_ref())?;
+    Ok(Some((system, lattice)))
+}
+
+/// The scenario's gravity and drag (zero when absent).
+fn uniform<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<(Gravity<S, D>, Drag<S>), ScenarioError> {
     let g = match &scenario.gravity {
         Some(g) => vector(g, "gravity.acceleration")?,
         None => [S::ZERO; D],
@@ -228,11 +281,19 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
     let gravity = Gravity::new(g).map_err(|e| library("gravity.acceleration", e))?;
     let drag = Drag::new(scalar(scenario.drag.unwrap_or(0.0), "drag.coefficient")?)
         .map_err(|e| library("drag.coefficient", e))?;
-    let system = DynSystem::new(&particles, (springs, anchors, gravity, drag)).map_err(|e| match e {
-        ConfigError::Overflow { index: Some(i), .. } => config(name(i, "mass"), e.to_string()),
+    Ok((gravity, drag))
+}
+
+/// The system of `particles` and `forces`, its errors named by field.
+fn new_system<S: Scalar, F: Force<S, D>, const D: usize>(
+    particles: &[Particle<S, D>],
+    forces: F,
+    lattice: Option<&Lattice>,
+) -> Result<DynSystem<S, F, D>, ScenarioError> {
+    DynSystem::new(particles, forces).map_err(|e| match e {
+        ConfigError::Overflow { index: Some(i), .. } => config(particle_field(lattice, i, "mass"), e.to_string()),
         other => config("scenario", other.to_string()),
-    })?;
-    Ok((system, lattice))
+    })
 }
 
 fn padded<S: Scalar, const D: usize>(v: &[[S; D]]) -> Vec<[f64; 3]> {
@@ -275,12 +336,41 @@ pub fn csv_header(d: usize) -> String {
     h
 }
 
+/// Runs the scenario on the fastest kernel that computes its physics: the lattice's own
+/// ([`build_grid`]) when its springs are all the scenario has, otherwise the spring list.
 fn simulate<S: Scalar, const D: usize, I: Integrator<S, D>>(
     scenario: &Scenario,
+    integrator: I,
+    options: Options<'_>,
+) -> Result<Outcome, ScenarioError> {
+    // Only the Euler schemes, whose steps the lattice's kernel fuses with its force, and only
+    // in 2D and 3D (a lattice has two axes): every step loop compiled for a second force type
+    // costs build time (the tool's release build took 192 s with all eight schemes in every
+    // dimension, 150 s with the Euler schemes, against 105 s without).
+    if I::WRITES_NEXT
+        && D >= 2
+        && let Some((sys, lattice)) = build_grid::<S, D>(scenario)?
+    {
+        let outcome = simulate_system(scenario, sys, lattice, integrator, options)?;
+        return Ok(Outcome { kernel: KERNEL_LATTICE, ..outcome });
+    }
+    let (sys, lattice) = build::<S, D>(scenario)?;
+    simulate_system(scenario, sys, lattice, integrator, options)
+}
+
+/// [`Outcome::kernel`] of a plain lattice.
+pub const KERNEL_LATTICE: &str = "lattice (GridSprings: the 4-neighbour stencil, fused with Euler steps)";
+/// [`Outcome::kernel`] of any other scenario.
+pub const KERNEL_LIST: &str = "spring list";
+
+/// The step loop of a built system: prescribed motion, relaxation and recording per frame.
+fn simulate_system<S: Scalar, F: Force<S, D>, const D: usize, I: Integrator<S, D>>(
+    scenario: &Scenario,
+    mut sys: DynSystem<S, F, D>,
+    lattice: Option<Lattice>,
     mut integrator: I,
     mut options: Options<'_>,
 ) -> Result<Outcome, ScenarioError> {
-    let (mut sys, lattice) = build::<S, D>(scenario)?;
     let dt = scalar::<S>(scenario.dt, "simulation.dt")?;
     if dt <= S::ZERO {
         return Err(config("simulation.dt", format!("{} rounds to zero in {}", scenario.dt, S::NAME)));
@@ -293,32 +383,29 @@ fn simulate<S: Scalar, const D: usize, I: Integrator<S, D>>(
     if let Some(w) = options.csv.as_mut() {
         w.write_all(csv_header(D).as_bytes()).map_err(io)?;
     }
-    let mut record = |sys: &DynSystem<S, Forces<S, D>, D>,
-                      frame: usize,
-                      time: f64,
-                      options: &mut Options<'_>|
-     -> Result<(), ScenarioError> {
-        if let Some(w) = options.csv.as_mut() {
-            text.clear();
-            csv_rows(&mut text, frame, time, sys.positions(), sys.velocities());
-            w.write_all(text.as_bytes()).map_err(io)?;
-        }
-        if options.keep_frames {
-            frames.push(Frame {
-                index: frame,
-                time,
-                positions: padded(sys.positions()),
-                velocities: padded(sys.velocities()),
-            });
-        }
-        recorded += 1;
-        Ok(())
-    };
+    let mut record =
+        |sys: &DynSystem<S, F, D>, frame: usize, time: f64, options: &mut Options<'_>| -> Result<(), ScenarioError> {
+            if let Some(w) = options.csv.as_mut() {
+                text.clear();
+                csv_rows(&mut text, frame, time, sys.positions(), sys.velocities());
+                w.write_all(text.as_bytes()).map_err(io)?;
+            }
+            if options.keep_frames {
+                frames.push(Frame {
+                    index: frame,
+                    time,
+                    positions: padded(sys.positions()),
+                    velocities: padded(sys.velocities()),
+                });
+            }
+            recorded += 1;
+            Ok(())
+        };
     let lattice_spec = scenario.lattice.as_ref();
     let free: Vec<bool> = (0..sys.len()).map(|i| !sys.is_pinned(i)).collect();
     let no_hold = vec![false; sys.len()];
     // Prescribed motion puts the pinned nodes where frame `f` says, before the steps to f + 1.
-    let prescribe = |sys: &mut DynSystem<S, Forces<S, D>, D>, frame: usize| -> Result<(), ScenarioError> {
+    let prescribe = |sys: &mut DynSystem<S, F, D>, frame: usize| -> Result<(), ScenarioError> {
         if let (Some(l), Some(spec)) = (&lattice, lattice_spec) {
             for id in 0..l.particles.len() {
                 if !sys.is_pinned(id) {
@@ -332,7 +419,7 @@ fn simulate<S: Scalar, const D: usize, I: Integrator<S, D>>(
         }
         Ok(())
     };
-    let relax_frame = |sys: &mut DynSystem<S, Forces<S, D>, D>| -> Result<(), ScenarioError> {
+    let relax_frame = |sys: &mut DynSystem<S, F, D>| -> Result<(), ScenarioError> {
         if let (Some(l), Some(spec)) = (&lattice, lattice_spec)
             && spec.relax_each_frame > 0
         {
@@ -371,7 +458,7 @@ fn simulate<S: Scalar, const D: usize, I: Integrator<S, D>>(
         }
         (options.progress)(step + 1);
     }
-    Ok(Outcome { frames, recorded, steps: done, failure, lattice })
+    Ok(Outcome { frames, recorded, steps: done, failure, lattice, kernel: KERNEL_LIST })
 }
 
 /// Builds the scenario's system (in its own scalar and dimension) without running it: every
@@ -469,4 +556,66 @@ pub fn advise(scenario: &Scenario) -> Result<Limits, ScenarioError> {
         Ok((limits, Advice::Bound { unknowns }))
     }
     dispatch!(scenario, go)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shipped pinch scenario, with gravity and drag added so that the terms run too.
+    fn pinch() -> Scenario {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scenarios/lattice-mesh-elasticity-test2.toml"
+        ))
+        .unwrap();
+        let mut s = crate::scenario::parse(&text, "pinch").unwrap();
+        s.gravity = Some(vec![0.0, 0.0, -0.5]);
+        s.drag = Some(0.05);
+        s
+    }
+
+    /// The largest difference between the lattice's kernel and the spring list after `steps`
+    /// Forward Euler steps, in `S`.
+    fn largest_difference<S: Scalar>(steps: usize) -> f64 {
+        let scenario = pinch();
+        let (mut grid, _) = build_grid::<S, 3>(&scenario).unwrap().expect("the pinch is a plain lattice");
+        let (mut list, _) = build::<S, 3>(&scenario).unwrap();
+        let dt = S::from_f64(scenario.dt).unwrap();
+        for _ in 0..steps {
+            grid.step(&mut ForwardEuler, dt).unwrap();
+            list.step(&mut ForwardEuler, dt).unwrap();
+        }
+        let pairs =
+            grid.positions().iter().zip(list.positions()).chain(grid.velocities().iter().zip(list.velocities()));
+        pairs.flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| (a.to_f64() - b.to_f64()).abs())).fold(0.0, f64::max)
+    }
+
+    /// The two kernels compute the same physics; their sums run in another order, so they
+    /// agree to rounding: per step each force component adds at most a few rounding errors
+    /// of the format at the state's magnitude (about 1), over 200 steps.
+    #[test]
+    fn the_lattice_kernel_agrees_with_the_spring_list() {
+        assert!(largest_difference::<f64>(200) < 200.0 * 8.0 * f64::EPSILON, "f64");
+        assert!(largest_difference::<f32>(200) < 200.0 * 8.0 * f64::from(f32::EPSILON), "f32");
+        // Q16.16: k = 1 multiplies exactly, the damping products round once per spring in
+        // the list and once per node in the kernel (half an LSB each, 4 springs).
+        assert!(largest_difference::<I16F16>(200) < 200.0 * 4.0 * I16F16::DELTA.to_num::<f64>(), "Q16.16");
+    }
+
+    #[test]
+    fn only_plain_lattices_take_the_lattice_kernel() {
+        let mut scenario = pinch();
+        assert!(build_grid::<f32, 3>(&scenario).unwrap().is_some());
+        scenario.anchors.push(crate::scenario::AnchorSpec {
+            particle: 0,
+            at: vec![0.0; 3],
+            stiffness: 1.0,
+            damping: 0.0,
+        });
+        assert!(build_grid::<f32, 3>(&scenario).unwrap().is_none());
+        scenario.anchors.clear();
+        scenario.lattice.as_mut().unwrap().springs = false;
+        assert!(build_grid::<f32, 3>(&scenario).unwrap().is_none());
+    }
 }

@@ -451,3 +451,24 @@ fn the_bend_ends_on_a_half_cylinder() {
         assert!((x.hypot(z - radius) - radius).abs() < 1e-5, "{x} {z}");
     }
 }
+
+/// A plain lattice runs on the lattice's kernel, anything else on the spring list; `--verbose`
+/// says which.
+#[test]
+fn verbose_names_the_kernel() {
+    let pinch = scenario("lattice-mesh-elasticity-test2");
+    let run = |path: &Path| {
+        let out = motes()
+            .args(["run", "--no-output", "--verbose", "--set", "simulation.steps=10"])
+            .arg(path)
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        String::from_utf8(out.stderr).unwrap()
+    };
+    assert!(run(&pinch).contains("kernel: lattice (GridSprings"), "{}", run(&pinch));
+    let dir = tempfile::tempdir().unwrap();
+    let osc = write(dir.path(), "osc.toml", OSC);
+    assert!(run(&osc).contains("kernel: spring list"));
+    motes().args(["run", "--quiet", "--verbose"]).arg(&pinch).assert().failure();
+}
