@@ -19,7 +19,7 @@ out="$here/target/insns"
 mkdir -p "$out"
 command -v valgrind >/dev/null || { echo "valgrind missing (apt-get install valgrind)" >&2; exit 1; }
 for p in ref soa; do g++ -O3 -march=x86-64-v3 -o "$out/cpp-$p" "$bench/lattice_$p.cpp"; done
-(cd "$here" && RUSTFLAGS="-C target-cpu=x86-64-v3" CARGO_TARGET_DIR="$here/target/v3" \
+(cd "$here" && export RUSTFLAGS="-C target-cpu=x86-64-v3" CARGO_TARGET_DIR="$here/target/v3" &&
     cargo build --quiet --release --features std --example lattice_timing &&
     cargo build --quiet --release -p motes-cli)
 motes="$here/target/v3/release/examples/lattice_timing"
