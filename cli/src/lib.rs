@@ -1,7 +1,13 @@
-//! The `motes` host tool as a library: scenario parsing, running, outputs. The binary is a thin
-//! command-line front end; the fuzz targets and tests call these modules directly.
+//! The `motes` host tool as a library: scenario parsing, building, running, outputs. The
+//! binary is a thin command-line front end; the fuzz targets and tests call these modules
+//! directly.
 
+pub mod advise;
+pub mod budget;
+pub mod build;
+pub mod exit;
+pub mod integrators;
 pub mod lattice;
 pub mod output;
-pub mod run;
 pub mod scenario;
+pub mod simulate;

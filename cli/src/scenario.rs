@@ -56,21 +56,6 @@ impl ScalarKind {
     }
 }
 
-/// The integrators a scenario can name (the library's names).
-pub const INTEGRATORS: [&str; 8] = [
-    "forward-euler",
-    "symplectic-euler",
-    "velocity-verlet",
-    "midpoint",
-    "heun",
-    "rk4",
-    "backward-euler",
-    "implicit-midpoint",
-];
-
-/// The explicit ones, which the stability advisor bounds.
-pub const EXPLICIT: [&str; 6] = ["forward-euler", "symplectic-euler", "velocity-verlet", "midpoint", "heun", "rk4"];
-
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct RawScenario {
@@ -281,7 +266,7 @@ pub struct Scenario {
     pub scalar: ScalarKind,
     /// 1, 2 or 3.
     pub dimensions: usize,
-    /// One of [`INTEGRATORS`].
+    /// A name of the [integrator registry](crate::integrators).
     pub integrator: String,
     /// Sub-step.
     pub dt: f64,
@@ -521,7 +506,7 @@ pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> 
     let sim = raw.simulation.get_ref();
     let scalar = src.choice(&sim.scalar, "simulation.scalar", &ScalarKind::ALL)?;
     let dims = src.count(&sim.dimensions, "simulation.dimensions", 1, 3)?;
-    let names: Vec<(&str, &str)> = INTEGRATORS.iter().map(|n| (*n, *n)).collect();
+    let names: Vec<(&str, &str)> = crate::integrators::all().iter().map(|e| (e.name, e.name)).collect();
     let integrator = src.choice(&sim.integrator, "simulation.integrator", &names)?.to_owned();
     let dt = src.positive(&sim.dt, "simulation.dt")?;
     let steps = src.count(&sim.steps, "simulation.steps", 0, 1_000_000_000)?;

@@ -31,7 +31,8 @@ fn csv_rows(path: &Path) -> Vec<Vec<String>> {
     std::fs::read_to_string(path).unwrap().lines().skip(1).map(|l| l.split(',').map(str::to_owned).collect()).collect()
 }
 
-/// Every shipped scenario runs, writing CSV, USD and PNG with the expected shape.
+/// Every shipped scenario runs, writing CSV, USD and PNG with the expected shape; without
+/// output flags, the USD and the PNG go into `--out`.
 #[test]
 fn every_shipped_scenario_runs() {
     let dir = tempfile::tempdir().unwrap();
@@ -42,7 +43,17 @@ fn every_shipped_scenario_runs() {
     names.sort();
     assert!(names.len() >= 9, "{names:?}");
     for name in &names {
-        motes().args(["run", "--quiet", "--out"]).arg(dir.path()).arg(scenario(name)).assert().success();
+        let file = |ext: &str| dir.path().join(format!("{name}.{ext}"));
+        motes()
+            .args(["run", "--quiet", "--csv"])
+            .arg(file("csv"))
+            .arg("--usd")
+            .arg(file("usda"))
+            .arg("--plot")
+            .arg(file("png"))
+            .arg(scenario(name))
+            .assert()
+            .success();
         let text = std::fs::read_to_string(scenario(name)).unwrap();
         let dims = if text.contains("dimensions = 1") {
             1
@@ -51,16 +62,23 @@ fn every_shipped_scenario_runs() {
         } else {
             3
         };
-        let csv = std::fs::read_to_string(dir.path().join(format!("{name}.csv"))).unwrap();
+        let csv = std::fs::read_to_string(file("csv")).unwrap();
         let header = ["frame,time,particle,x", "frame,time,particle,x,y", "frame,time,particle,x,y,z"][dims - 1];
         assert!(csv.starts_with(&format!("{header},v")), "{name}: {}", csv.lines().next().unwrap());
         assert_eq!(csv.lines().next().unwrap().split(',').count(), 3 + 2 * dims);
-        let usd = std::fs::read_to_string(dir.path().join(format!("{name}.usda"))).unwrap();
+        let usd = std::fs::read_to_string(file("usda")).unwrap();
         assert!(usd.starts_with("#usda 1.0"));
         assert!(usd.contains(if text.contains("[lattice]") { "def Mesh" } else { "def Points" }), "{name}");
-        let png = std::fs::read(dir.path().join(format!("{name}.png"))).unwrap();
+        assert!(usd.contains(if dims == 2 { "upAxis = \"Y\"" } else { "upAxis = \"Z\"" }), "{name}");
+        let png = std::fs::read(file("png")).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
     }
+    let out = dir.path().join("defaults");
+    motes().args(["run", "--quiet", "--out"]).arg(&out).arg(scenario("hanging-chain")).assert().success();
+    let mut written: Vec<String> =
+        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    written.sort();
+    assert_eq!(written, ["hanging-chain.png", "hanging-chain.usda"]);
 }
 
 /// The main demo (the seed's pinch, latticeMeshElasticityTest2): 401 frames of 1681 nodes, the
@@ -215,9 +233,9 @@ fn check_advise_compare() {
         .arg(scenario("oscillator-underdamped"))
         .assert()
         .success()
-        .stdout(predicate::str::is_match(r"f64 +0\.000e0 +1001  finite and in range").unwrap())
-        .stdout(predicate::str::is_match(r"f32 +[0-9.]+e-[5-9] +1001  finite and in range").unwrap())
-        .stdout(predicate::str::is_match(r"q16\.16 +[0-9.]+e-[2-4] +1001  finite and in range").unwrap());
+        .stdout(predicate::str::is_match(r"f64 +0\.000e0 +1001  completed").unwrap())
+        .stdout(predicate::str::is_match(r"f32 +[0-9.]+e-[5-9] +1001  completed").unwrap())
+        .stdout(predicate::str::is_match(r"q16\.16 +[0-9.]+e-[2-4] +1001  completed").unwrap());
     // compare reports a format that overflows
     motes()
         .arg("compare")
@@ -371,24 +389,33 @@ fn failures_exit_3_and_keep_good_frames() {
     let path = write(dir.path(), "osc.toml", OSC);
     let csv = dir.path().join("d.csv");
     let usd = dir.path().join("d.usda");
+    let diverge = ["--set", "anchor.0.stiffness=1e30", "--set", "simulation.dt=1.0", "--set", "simulation.steps=1000"];
+    motes().args(["run", "--quiet", "--csv"]).arg(&csv).arg(&path).args(diverge).assert().code(3).stderr(
+        predicate::str::is_match(
+            r"simulation failed at sub-step \d+: particle 0: diverged \(non-finite position or velocity\)",
+        )
+        .unwrap(),
+    );
+    let rows = csv_rows(&csv);
+    assert!(rows.len() > 2 && rows.len() < 1001, "{}", rows.len());
+    assert!(rows.iter().flatten().skip(3).all(|v| v.parse::<f64>().unwrap().is_finite()));
+    // USD holds 32-bit floats: the run stops at the first frame it cannot hold, and both
+    // outputs end at the frame before
     motes()
         .args(["run", "--quiet", "--csv"])
         .arg(&csv)
         .arg("--usd")
         .arg(&usd)
         .arg(&path)
-        .args(["--set", "anchor.0.stiffness=1e30", "--set", "simulation.dt=1.0", "--set", "simulation.steps=1000"])
+        .args(diverge)
         .assert()
         .code(3)
         .stderr(
-            predicate::str::is_match(
-                r"simulation failed at sub-step \d+: particle 0: diverged \(non-finite position or velocity\)",
-            )
-            .unwrap(),
+            predicate::str::is_match(r"d\.usda: frame \d+: particle 0: .* does not fit USD's 32-bit floats").unwrap(),
         );
     let rows = csv_rows(&csv);
-    assert!(rows.len() > 2 && rows.len() < 1001, "{}", rows.len());
-    assert!(rows.iter().flatten().skip(3).all(|v| v.parse::<f64>().unwrap().is_finite()));
+    assert!(rows.len() >= 2);
+    assert!(rows.iter().all(|r| (r[3].parse::<f64>().unwrap() as f32).is_finite()), "positions fit f32");
     assert!(std::fs::read_to_string(&usd).unwrap().contains(&format!("endTimeCode = {}", rows.len() - 1)));
     motes()
         .args(["run", "--quiet", "--no-output"])
@@ -471,4 +498,209 @@ fn verbose_names_the_kernel() {
     let osc = write(dir.path(), "osc.toml", OSC);
     assert!(run(&osc).contains("kernel: spring list"));
     motes().args(["run", "--quiet", "--verbose"]).arg(&pinch).assert().failure();
+}
+
+/// Outputs are checked before the run: an output that is the scenario, two outputs on one
+/// path, a directory that does not exist, and conflicting flags are usage errors (exit 2) that
+/// write nothing and leave the scenario as it was.
+#[test]
+fn output_paths_are_checked_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "osc.toml", OSC);
+    let csv = dir.path().join("o.csv");
+    let refuse = |args: &[&str], message: &str| {
+        motes()
+            .arg("run")
+            .arg(&path)
+            .args(args)
+            .current_dir(dir.path())
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(message));
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), OSC);
+        assert!(!csv.exists() && !dir.path().join("out").exists(), "{args:?} wrote a file");
+    };
+    refuse(&["--csv", "osc.toml"], "osc.toml: is the scenario file");
+    refuse(&["--usd", "./osc.toml"], "is the scenario file");
+    refuse(&["--csv", "o.csv", "--usd", "o.csv"], "o.csv: is named for two outputs");
+    refuse(&["--csv", "o.csv", "--usd", "missing/x.usda"], "missing/x.usda");
+    refuse(&["--no-output", "--csv", "o.csv"], "cannot be used with");
+    refuse(&["--csv", "o.csv", "--out", "elsewhere"], "cannot be used with");
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(left, [std::ffi::OsString::from("osc.toml")], "no temporary file left");
+}
+
+/// Runs and scenarios whose estimated memory or output is above the limits are refused with
+/// the figures, before anything is built; the limits can be raised.
+#[test]
+fn oversized_runs_are_refused_with_the_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "osc.toml", OSC);
+    let csv = dir.path().join("big.csv");
+    motes()
+        .arg("run")
+        .arg(&path)
+        .args(["--set", "simulation.steps=1000000000", "--csv"])
+        .arg(&csv)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::is_match(r"would write about \d+\.\d GiB \(.*big\.csv \d+\.\d GiB; 1000000001 frames of 1 particle\), above the limit of 2\.0 GiB; raise it with --max-output").unwrap());
+    assert!(!csv.exists());
+    // 101 frames of one 1D f64 particle: rows of 2 numbers of 20 characters + 24 = 64 bytes, 6.3 KiB
+    motes()
+        .arg("run")
+        .arg(&path)
+        .args(["--max-output", "1K", "--csv"])
+        .arg(&csv)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("above the limit of 1.0 KiB"));
+    motes().arg("run").arg(&path).args(["--quiet", "--max-output", "20K", "--csv"]).arg(&csv).assert().success();
+    let written = std::fs::metadata(&csv).unwrap().len();
+    // the estimate (101 rows of 64 bytes, 6.3 KiB) is within a factor 2 of the file
+    assert!((3_000..13_000).contains(&written), "{written}");
+    let lattice = std::fs::read_to_string(scenario("lattice-mesh-elasticity-test4")).unwrap();
+    let big = write(dir.path(), "big.toml", &lattice.replace("cells = [40, 40]", "cells = [4000, 4000]"));
+    for command in ["check", "advise", "compare"] {
+        motes()
+            .arg(command)
+            .arg(&big)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::is_match(r"needs about \d+\.\d GiB of memory \(16008001 particles").unwrap());
+    }
+}
+
+/// A scenario file larger than the limit is refused without reading it all.
+#[test]
+fn huge_input_files_are_refused() {
+    if !Path::new("/dev/zero").exists() {
+        return;
+    }
+    motes()
+        .args(["check", "/dev/zero"])
+        .timeout(std::time::Duration::from_secs(20))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("larger than 16.0 MiB, the limit for scenario files"));
+}
+
+/// A run whose dt is above the advisor's limit is warned about; when it blows up beyond what
+/// USD holds it fails (exit 3), even though f64 stays finite.
+#[test]
+fn unstable_runs_are_warned_about_and_fail_when_unrepresentable() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "osc.toml", OSC);
+    let usd = dir.path().join("u.usda");
+    // Forward Euler's limit is 0.1 here; at 0.5 the amplitude grows by 1.34 a step
+    motes()
+        .arg("run")
+        .arg(&path)
+        .args(["--set", "simulation.dt=0.5", "--set", "simulation.steps=1000", "--usd"])
+        .arg(&usd)
+        .assert()
+        .code(3)
+        .stderr(
+            predicate::str::contains(
+                "warning: simulation.dt = 0.5 is at or above its exact limit for forward-euler, 1.0000e-1",
+            )
+            .and(predicate::str::contains("does not fit USD's 32-bit floats")),
+        );
+    assert!(usd.exists(), "the frames before are kept");
+    motes()
+        .arg("run")
+        .arg(&path)
+        .args(["--quiet", "--no-output"])
+        .assert()
+        .success()
+        .stderr(predicate::str::is_empty());
+    motes()
+        .arg("compare")
+        .arg(&path)
+        .args(["--set", "simulation.dt=0.5", "--set", "simulation.steps=1000"])
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("warning: simulation.dt = 0.5 is at or above its exact limit"));
+}
+
+/// Reports into a closed pipe end quietly with success.
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    use std::io::Read;
+    for args in [
+        vec!["advise".to_owned(), scenario("hanging-chain").display().to_string()],
+        vec!["check".to_owned(), scenario("hanging-chain").display().to_string()],
+        vec!["compare".to_owned(), scenario("oscillator-underdamped").display().to_string()],
+        vec![
+            "run".to_owned(),
+            "--quiet".to_owned(),
+            "--csv".to_owned(),
+            "-".to_owned(),
+            scenario("lattice-mesh-elasticity-test2").display().to_string(),
+        ],
+    ] {
+        let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("motes"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let status = child.wait().unwrap();
+        let mut stderr = String::new();
+        child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
+        assert!(status.success(), "{args:?}: {status} {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+}
+
+/// Ctrl-C finishes the outputs at the last complete frame, says so and exits 130.
+#[cfg(unix)]
+#[test]
+fn an_interrupted_run_keeps_complete_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("pinch.csv");
+    let usd = dir.path().join("pinch.usda");
+    let child = std::process::Command::new(assert_cmd::cargo::cargo_bin("motes"))
+        .args([
+            "run",
+            "--set",
+            "simulation.steps=100000000",
+            "--set",
+            "simulation.output_every=2000",
+            "--max-output",
+            "1T",
+        ])
+        .arg(scenario("lattice-mesh-elasticity-test2"))
+        .arg("--csv")
+        .arg(&csv)
+        .arg("--usd")
+        .arg(&usd)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // wait until a few frames are out (the files are still under their temporary names)
+    let start = std::time::Instant::now();
+    loop {
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        let size: u64 = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().metadata().unwrap().len()).sum();
+        if size > 2_000_000 || start.elapsed().as_secs() > 60 {
+            break;
+        }
+    }
+    assert!(!csv.exists(), "the CSV appears only when complete");
+    std::process::Command::new("kill").arg("-INT").arg(child.id().to_string()).status().unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted after") && stderr.contains("complete frames before"), "{stderr}");
+    let rows = csv_rows(&csv);
+    assert!(!rows.is_empty() && rows.len().is_multiple_of(1681), "{} rows", rows.len());
+    assert!(rows.iter().all(|r| r.len() == 9 && r.iter().all(|v| v.parse::<f64>().is_ok())));
+    let frames = rows.len() / 1681;
+    let text = std::fs::read_to_string(&usd).unwrap();
+    assert!(text.contains(&format!("endTimeCode = {}", frames - 1)), "{frames}");
+    assert!(text.trim_end().ends_with('}'));
+    let left = std::fs::read_dir(dir.path()).unwrap().count();
+    assert_eq!(left, 2, "no temporary file left");
 }

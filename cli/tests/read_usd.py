@@ -14,6 +14,7 @@ prim = stage.GetDefaultPrim()
 assert prim and prim.GetTypeName() == prim_type, f"default prim {prim} is not a {prim_type}"
 assert stage.GetStartTimeCode() == 0, stage.GetStartTimeCode()
 assert stage.GetEndTimeCode() == n_frames - 1, (stage.GetEndTimeCode(), n_frames)
+assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0, UsdGeom.GetStageMetersPerUnit(stage)
 geom = UsdGeom.PointBased(prim)
 points = geom.GetPointsAttr()
 samples = points.GetTimeSamples()
@@ -25,6 +26,11 @@ lo, hi = extent[0], extent[1]
 for p in last:
     for k in range(3):
         assert lo[k] - 1e-6 <= p[k] <= hi[k] + 1e-6, (p, lo, hi)
+if prim_type == "Points":
+    widths = UsdGeom.Points(prim).GetWidthsAttr().Get()
+    expected = UsdGeom.Points.ComputeExtent(last, widths)
+    for k in range(3):
+        assert abs(expected[0][k] - lo[k]) < 1e-6 and abs(expected[1][k] - hi[k]) < 1e-6, (expected, lo, hi)
 if prim_type == "Mesh":
     mesh = UsdGeom.Mesh(prim)
     counts = mesh.GetFaceVertexCountsAttr().Get()

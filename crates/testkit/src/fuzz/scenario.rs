@@ -2,8 +2,10 @@
 //! structured TOML. Shared with the stable regression tests of `motes-cli`.
 
 use arbitrary::{Result, Unstructured};
-use motes_cli::run::{self, Options};
+use motes_cli::output::{OutputError, Plan};
 use motes_cli::scenario::{self, ScenarioError};
+use motes_cli::simulate::{self, Control, RunError};
+use motes_cli::{advise, build};
 
 /// Every rejection must name a field or a line.
 fn named(e: &ScenarioError) {
@@ -11,8 +13,9 @@ fn named(e: &ScenarioError) {
     assert!(!e.message.is_empty());
 }
 
-/// Parses (with overrides), and for small valid scenarios builds and runs a few steps: never a
-/// panic, every rejection a named error.
+/// Parses (with overrides), and for small valid scenarios builds and runs a few steps into a
+/// USD file and kept frames: never a panic, every rejection a named error, every output
+/// finished (or refused for a value USD cannot hold).
 pub fn check_text(text: &str, overrides: &[String]) {
     match scenario::parse_with_overrides(text, overrides, "fuzz") {
         Err(e) => named(&e),
@@ -21,7 +24,7 @@ pub fn check_text(text: &str, overrides: &[String]) {
             if nodes + s.particles.len() > 2000 {
                 return;
             }
-            match run::check(&s) {
+            match build::check(&s) {
                 Err(e) => named(&e),
                 Ok(_) => {
                     s.steps = s.steps.min(20);
@@ -29,14 +32,23 @@ pub fn check_text(text: &str, overrides: &[String]) {
                         l.relax = l.relax.min(5);
                         l.relax_each_frame = l.relax_each_frame.min(2);
                     }
-                    let mut progress = |_: usize| {};
-                    match run::run(&s, s.scalar, Options { csv: None, keep_frames: true, progress: &mut progress }) {
-                        Err(e) => named(&e),
+                    let usd = std::env::temp_dir().join(format!("motes-fuzz-{}.usda", std::process::id()));
+                    let plan = Plan { usd: Some(usd.clone()), keep_frames: true, ..Plan::default() };
+                    match Control::quiet(|c| simulate::run(&s, s.scalar, &plan, c)) {
+                        Err(RunError::Scenario(e)) => named(&e),
+                        Err(RunError::Output(e)) => panic!("output failed: {e}"),
                         Ok(outcome) => {
-                            let _ = motes_cli::output::usda(&s, &outcome);
+                            assert!(
+                                outcome.outputs.recorded >= 1
+                                    || matches!(outcome.end, simulate::End::Unrepresentable(_))
+                            );
+                            if let Err(e) = outcome.outputs.finish(&s) {
+                                assert!(!matches!(e, OutputError::Io { .. }), "{e}");
+                            }
+                            let _ = std::fs::remove_file(&usd);
                         }
                     }
-                    let _ = run::advise(&s);
+                    let _ = advise::advise(&s);
                 }
             }
         }

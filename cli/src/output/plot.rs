@@ -1,68 +1,88 @@
-//! Outputs: USD ASCII (`.usda`) and PNG plots.
+//! PNG plots: the chosen particles' coordinates over time, with the exact solution overlaid
+//! for a single damped oscillator. The samples are kept as the run goes, at most
+//! [`MAX_SAMPLES`] per line (every second one is dropped when full), so memory does not grow
+//! with the run's length.
 
-use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use motes::DampedOscillator;
 
-use crate::run::{Frame, Outcome};
+use super::OutputError;
+use crate::lattice::Lattice;
 use crate::scenario::Scenario;
 
-/// The USD ASCII text of a run: a `Mesh` prim with the lattice's faces, or a `Points` prim,
-/// `points` and `extent` time-sampled per frame (time code = frame number), start and end time
-/// codes, and frames per second from the scenario's frame interval.
-pub fn usda(scenario: &Scenario, outcome: &Outcome) -> String {
-    let mut s = String::new();
-    let end = outcome.frames.last().map_or(0, |f| f.index);
-    let fps = 1.0 / (scenario.dt * scenario.output_every as f64);
-    let prim = if outcome.lattice.is_some() { "MeshSurface" } else { "Particles" };
-    let _ = writeln!(s, "#usda 1.0\n(\n    defaultPrim = \"{prim}\"\n    startTimeCode = 0\n    endTimeCode = {end}");
-    let _ = writeln!(s, "    timeCodesPerSecond = {fps}\n    upAxis = \"Z\"\n)\n");
-    match &outcome.lattice {
-        Some(l) => {
-            let _ = writeln!(s, "def Mesh \"{prim}\"\n{{");
-            let counts: Vec<String> = l.faces.iter().map(|f| f.len().to_string()).collect();
-            let indices: Vec<String> = l.faces.iter().flatten().map(ToString::to_string).collect();
-            let _ = writeln!(s, "    int[] faceVertexCounts = [{}]", counts.join(", "));
-            let _ = writeln!(s, "    int[] faceVertexIndices = [{}]", indices.join(", "));
-            let _ = writeln!(s, "    uniform token subdivisionScheme = \"none\"");
-        }
-        None => {
-            let _ = writeln!(s, "def Points \"{prim}\"\n{{");
-            let n = outcome.frames.first().map_or(0, |f| f.positions.len());
-            let _ = writeln!(s, "    float[] widths = [{}]", vec!["0.05"; n].join(", "));
-        }
+/// The most samples kept per plotted line.
+pub const MAX_SAMPLES: usize = 4096;
+
+/// The samples of a plot being recorded.
+pub struct PlotRecorder {
+    path: PathBuf,
+    chosen: Vec<usize>,
+    /// Record every `stride`-th frame.
+    stride: usize,
+    seen: usize,
+    times: Vec<f64>,
+    /// Per sample, the chosen particles' positions.
+    values: Vec<Vec<[f64; 3]>>,
+}
+
+impl PlotRecorder {
+    /// A plot of the scenario's `[plot] particles` (default: the first three, or a lattice's
+    /// centre node), to be written to `path`. Checks now that `path`'s directory exists.
+    ///
+    /// # Errors
+    ///
+    /// [`OutputError::Io`] when the directory does not exist.
+    pub fn new(
+        path: &Path,
+        scenario: &Scenario,
+        lattice: Option<&Lattice>,
+        particles: usize,
+    ) -> Result<Self, OutputError> {
+        drop(super::file::AtomicFile::create(path)?);
+        let chosen: Vec<usize> = match (&scenario.plot, lattice) {
+            (Some(list), _) => list.iter().copied().filter(|&p| p < particles).collect(),
+            (None, Some(l)) => vec![(l.nodes[0] / 2) * l.nodes[1] + l.nodes[1] / 2],
+            (None, None) => (0..particles.min(3)).collect(),
+        };
+        Ok(Self { path: path.to_owned(), chosen, stride: 1, seen: 0, times: Vec::new(), values: Vec::new() })
     }
-    let node_count = outcome.lattice.as_ref().map(|l| l.particles.len());
-    let points = |f: &Frame| -> Vec<[f64; 3]> {
-        match node_count {
-            Some(n) => f.positions.iter().take(n).copied().collect(),
-            None => f.positions.clone(),
+
+    /// Records a frame (every `stride`-th one is kept).
+    pub fn frame(&mut self, time: f64, positions: &[[f64; 3]]) {
+        self.seen += 1;
+        if !(self.seen - 1).is_multiple_of(self.stride) {
+            return;
         }
-    };
-    let _ = writeln!(s, "    point3f[] points.timeSamples = {{");
-    for f in &outcome.frames {
-        let p: Vec<String> =
-            points(f).iter().map(|p| format!("({}, {}, {})", p[0] as f32, p[1] as f32, p[2] as f32)).collect();
-        let _ = writeln!(s, "        {}: [{}],", f.index, p.join(", "));
-    }
-    let _ = writeln!(s, "    }}\n    float3[] extent.timeSamples = {{");
-    for f in &outcome.frames {
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for p in points(f) {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
+        if self.times.len() == MAX_SAMPLES {
+            halve(&mut self.times);
+            halve(&mut self.values);
+            self.stride *= 2;
+            if !(self.seen - 1).is_multiple_of(self.stride) {
+                return;
             }
         }
-        let _ = writeln!(
-            s,
-            "        {}: [({}, {}, {}), ({}, {}, {})],",
-            f.index, lo[0] as f32, lo[1] as f32, lo[2] as f32, hi[0] as f32, hi[1] as f32, hi[2] as f32
-        );
+        self.times.push(time);
+        self.values.push(self.chosen.iter().map(|&p| positions[p]).collect());
     }
-    let _ = writeln!(s, "    }}\n}}");
-    s
+
+    /// Draws the plot into a temporary PNG and renames it into place.
+    ///
+    /// # Errors
+    ///
+    /// [`OutputError::Io`], or [`OutputError::Plot`] with the plotting library's error.
+    pub fn finish(self, scenario: &Scenario) -> Result<PathBuf, OutputError> {
+        let dir = match self.path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let tmp = super::file::builder(".motes-plot.", ".png")
+            .tempfile_in(dir)
+            .map_err(|e| OutputError::io(&self.path, e))?;
+        draw(scenario, &self, tmp.path()).map_err(|message| OutputError::Plot { path: self.path.clone(), message })?;
+        tmp.persist(&self.path).map_err(|e| OutputError::io(&self.path, e.error))?;
+        Ok(self.path)
+    }
 }
 
 /// Registers a system sans-serif font for plot labels, if one is installed; `false` otherwise
@@ -110,31 +130,28 @@ pub fn analytic_overlay(scenario: &Scenario) -> Option<Overlay> {
     Some((osc, x0, p.velocity.clone(), a.at.clone()))
 }
 
-/// Writes the PNG plot: the chosen particles' coordinates over time (default: the first three,
-/// or a lattice's centre node), with the exact solution overlaid for a single damped oscillator.
-///
-/// # Errors
-///
-/// The plotting backend's error, as text.
-pub fn plot(scenario: &Scenario, outcome: &Outcome, path: &Path) -> Result<(), String> {
+/// Keeps every second element, from the first.
+fn halve<T>(v: &mut Vec<T>) {
+    let mut i = 0;
+    v.retain(|_| {
+        i += 1;
+        i % 2 == 1
+    });
+}
+
+/// Draws the recorded lines into the PNG at `path`.
+fn draw(scenario: &Scenario, rec: &PlotRecorder, path: &Path) -> Result<(), String> {
     use plotters::prelude::*;
-    let n = outcome.frames.first().map_or(0, |f| f.positions.len());
-    let chosen: Vec<usize> = match (&scenario.plot, &outcome.lattice) {
-        (Some(list), _) => list.clone(),
-        (None, Some(l)) => vec![(l.nodes[0] / 2) * l.nodes[1] + l.nodes[1] / 2],
-        (None, None) => (0..n.min(3)).collect(),
-    };
     let d = scenario.dimensions;
     let mut series: Vec<Series> = Vec::new();
-    for &p in &chosen {
+    for (slot, &p) in rec.chosen.iter().enumerate() {
         for k in 0..d {
-            let points: Vec<(f64, f64)> =
-                outcome.frames.iter().filter_map(|f| f.positions.get(p).map(|x| (f.time, x[k]))).collect();
+            let points: Vec<(f64, f64)> = rec.times.iter().zip(&rec.values).map(|(t, v)| (*t, v[slot][k])).collect();
             series.push((format!("particle {p} {}", ["x", "y", "z"][k]), points, false));
         }
     }
     if let Some((osc, x0, v0, at)) = analytic_overlay(scenario) {
-        let t_end = outcome.frames.last().map_or(0.0, |f| f.time);
+        let t_end = rec.times.last().copied().unwrap_or(0.0);
         for k in 0..d {
             let points: Vec<(f64, f64)> = (0..=1000)
                 .map(|i| {
