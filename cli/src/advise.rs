@@ -9,8 +9,8 @@ use crate::scenario::{Scenario, ScenarioError};
 
 /// Systems with at most this many unknowns (position and velocity components of the free
 /// particles) get the exact limit ([`motes::DynSystem::stable_dt_exact`], a dense eigenvalue
-/// problem of this side per bisection point, about a second per scheme at this size); larger
-/// ones the advisor's conservative bound.
+/// problem of this side per bisection point: 2.6 s for the six schemes at this size on the
+/// host); larger ones the advisor's conservative bound.
 pub const EXACT_UNKNOWNS: usize = 120;
 
 /// How [`advise`] computed its limits.
