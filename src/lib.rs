@@ -149,3 +149,8 @@ pub use system::{Storage, System, SystemInner};
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
+
+/// The examples of `docs/numerics.md`, compiled and run as doc-tests.
+#[cfg(doctest)]
+#[doc = include_str!("../docs/numerics.md")]
+pub struct NumericsDoctests;

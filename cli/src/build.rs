@@ -16,7 +16,12 @@ pub(crate) fn config(field: impl Into<String>, message: impl Into<String>) -> Sc
 
 /// `value` in `S`, or an error naming the field.
 pub(crate) fn scalar<S: Scalar>(value: f64, field: &str) -> Result<S, ScenarioError> {
-    S::from_f64(value).ok_or_else(|| config(field, format!("{value} cannot be represented in {}", S::NAME)))
+    S::from_f64(value).ok_or_else(|| config(field, format!("{} cannot be represented in {}", shown(value), S::NAME)))
+}
+
+/// A value as people write it: `1e30`, not thirty-one digits.
+fn shown(value: f64) -> String {
+    if value != 0.0 && !(1e-6..1e9).contains(&value.abs()) { format!("{value:e}") } else { format!("{value}") }
 }
 
 pub(crate) fn vector<S: Scalar, const D: usize>(values: &[f64], field: &str) -> Result<[S; D], ScenarioError> {
@@ -92,7 +97,7 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
     let lattice_springs = lattice.as_ref().map(|l| l.springs.clone()).unwrap_or_default();
     for (i, s) in lattice_springs.iter().chain(&scenario.springs).enumerate() {
         let field = if i < lattice_springs.len() {
-            "lattice.stiffness".to_owned()
+            "lattice".to_owned()
         } else {
             format!("spring[{}]", i - lattice_springs.len())
         };
@@ -102,7 +107,7 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
             value(s.damping, "damping")?,
             value(s.axial_damping, "axial_damping")?,
         );
-        let spring = Spring::new(s.a, s.b, scalar(s.stiffness, &field)?)
+        let spring = Spring::new(s.a, s.b, value(s.stiffness, "stiffness")?)
             .and_then(|x| x.with_rest_length(rest))
             .and_then(|x| x.with_damping(damping))
             .and_then(|x| x.with_axial_damping(axial))

@@ -115,7 +115,20 @@ fn say(out: &mut impl Write, line: std::fmt::Arguments<'_>) -> Result<(), Failur
 /// The largest scenario file read (a scenario is a few kilobytes; lattices are generated).
 const MAX_INPUT: u64 = 16 << 20;
 
-fn load(input: &Input) -> Result<Scenario, Failure> {
+/// A scenario as read: its text (for naming lines) and what it parses to.
+struct Loaded {
+    text: String,
+    scenario: Scenario,
+}
+
+impl Loaded {
+    /// A rejection of the built scenario, with the line or the `--set` option it comes from.
+    fn reject(&self, input: &Input, e: ScenarioError) -> Failure {
+        Failure::usage(&input.scenario, &scenario::locate(&self.text, &input.set, e))
+    }
+}
+
+fn load(input: &Input) -> Result<Loaded, Failure> {
     let path = &input.scenario;
     let cannot = |e: &dyn std::fmt::Display| Failure::usage(path, &format!("cannot read: {e}"));
     let file = std::fs::File::open(path).map_err(|e| cannot(&e))?;
@@ -126,7 +139,8 @@ fn load(input: &Input) -> Result<Scenario, Failure> {
     }
     let text = String::from_utf8(bytes).map_err(|e| cannot(&format!("not UTF-8 text ({e})")))?;
     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
-    scenario::parse_with_overrides(&text, &input.set, stem).map_err(|e| Failure::usage(path, &e))
+    let scenario = scenario::parse_with_overrides(&text, &input.set, stem).map_err(|e| Failure::usage(path, &e))?;
+    Ok(Loaded { text, scenario })
 }
 
 /// Refuses a scenario whose estimated needs are above the limits.
@@ -160,7 +174,8 @@ fn dispatch(command: Command) -> Result<(), Failure> {
         Command::Advise { input } => advise(&input),
         Command::Compare { input } => compare(&input),
         Command::Run { input, csv, usd, plot, out, no_output, max_output, quiet, verbose } => {
-            let s = load(&input)?;
+            let loaded = load(&input)?;
+            let s = &loaded.scenario;
             let explicit = csv.is_some() || usd.is_some() || plot.is_some();
             let dir = out.unwrap_or_else(|| PathBuf::from("out"));
             let plan = if no_output {
@@ -171,7 +186,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                 let named = |ext: &str| Some(dir.join(format!("{}.{ext}", s.name)));
                 Plan { csv: None, usd: named("usda"), plot: named("png"), keep_frames: false }
             };
-            within(&input, &Estimate::of(&s, &plan, 0), max_output)?;
+            within(&input, &Estimate::of(s, &plan, 0), max_output)?;
             distinct(&input.scenario, &plan)?;
             if !no_output && !explicit {
                 std::fs::create_dir_all(&dir).map_err(|e| Failure::usage(&dir, &format!("cannot create: {e}")))?;
@@ -179,7 +194,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             for p in plan.files() {
                 drop(AtomicFile::create(p).map_err(|e| Failure { code: exit::USAGE, message: e.to_string() })?);
             }
-            run(&input, &s, &plan, quiet, verbose)
+            run(&input, &loaded, &plan, quiet, verbose)
         }
     }
 }
@@ -201,7 +216,8 @@ fn distinct(scenario: &Path, plan: &Plan) -> Result<(), Failure> {
     Ok(())
 }
 
-fn run(input: &Input, s: &Scenario, plan: &Plan, quiet: bool, verbose: bool) -> Result<(), Failure> {
+fn run(input: &Input, loaded: &Loaded, plan: &Plan, quiet: bool, verbose: bool) -> Result<(), Failure> {
+    let s = &loaded.scenario;
     let interrupt = Arc::new(AtomicBool::new(false));
     // A second Ctrl-C ends the process at once.
     let _ = signal_hook::flag::register_conditional_shutdown(
@@ -249,7 +265,7 @@ fn run(input: &Input, s: &Scenario, plan: &Plan, quiet: bool, verbose: bool) -> 
         b.finish_and_clear();
     }
     let outcome = result.map_err(|e| match e {
-        RunError::Scenario(e) => Failure::usage(&input.scenario, &e),
+        RunError::Scenario(e) => loaded.reject(input, e),
         RunError::Output(OutputError::ReaderClosed) => Failure { code: exit::OK, message: String::new() },
         RunError::Output(e) => Failure { code: exit::IO, message: format!("{e}; incomplete outputs removed") },
     })?;
@@ -305,9 +321,10 @@ fn run(input: &Input, s: &Scenario, plan: &Plan, quiet: bool, verbose: bool) -> 
 }
 
 fn check(input: &Input) -> Result<(), Failure> {
-    let s = load(input)?;
-    within(input, &Estimate::of(&s, &Plan::default(), 0), u64::MAX)?;
-    let n = build::check(&s).map_err(|e| Failure::usage(&input.scenario, &e))?;
+    let loaded = load(input)?;
+    let s = &loaded.scenario;
+    within(input, &Estimate::of(s, &Plan::default(), 0), u64::MAX)?;
+    let n = build::check(s).map_err(|e| loaded.reject(input, e))?;
     say(
         &mut io::stdout(),
         format_args!(
@@ -324,9 +341,10 @@ fn check(input: &Input) -> Result<(), Failure> {
 }
 
 fn advise(input: &Input) -> Result<(), Failure> {
-    let s = load(input)?;
-    within(input, &Estimate::of(&s, &Plan::default(), 0), u64::MAX)?;
-    let (limits, how) = advise::advise(&s).map_err(|e| Failure::usage(&input.scenario, &e))?;
+    let loaded = load(input)?;
+    let s = &loaded.scenario;
+    within(input, &Estimate::of(s, &Plan::default(), 0), u64::MAX)?;
+    let (limits, how) = advise::advise(s).map_err(|e| loaded.reject(input, e))?;
     let out = &mut io::stdout();
     match how {
         Advice::Exact => say(
@@ -363,9 +381,10 @@ fn advise(input: &Input) -> Result<(), Failure> {
 }
 
 fn compare(input: &Input) -> Result<(), Failure> {
-    let s = load(input)?;
+    let loaded = load(input)?;
+    let s = &loaded.scenario;
     let plan = Plan { keep_frames: true, ..Plan::default() };
-    within(input, &Estimate::of(&s, &plan, 2), u64::MAX)?;
+    within(input, &Estimate::of(s, &plan, 2), u64::MAX)?;
     let path = &input.scenario;
     let out = &mut io::stdout();
     let mut warnings = Vec::new();
@@ -380,7 +399,7 @@ fn compare(input: &Input) -> Result<(), Failure> {
                 warnings.push(w);
             }
         };
-        let result = simulate::run(&s, kind, &plan, Control { events: &mut events, interrupt: &never });
+        let result = simulate::run(s, kind, &plan, Control { events: &mut events, interrupt: &never });
         let result = match result {
             Ok(o) => {
                 let failure = match o.end {
@@ -402,7 +421,7 @@ fn compare(input: &Input) -> Result<(), Failure> {
                         message: format!("{}: the f64 reference run failed at {f}", path.display()),
                     });
                 }
-                Err(e) => return Err(Failure::usage(path, e)),
+                Err(e) => return Err(loaded.reject(input, e.clone())),
             }
         }
         runs.push((kind, result.map(|(frames, failure)| Deviation::of(&frames, &reference, failure))));
@@ -413,7 +432,10 @@ fn compare(input: &Input) -> Result<(), Failure> {
     say(out, format_args!("{:8} {:>16} {:>10}  status", "scalar", "max |x - x_f64|", "frames"))?;
     for (kind, result) in runs {
         match result {
-            Err(e) => say(out, format_args!("{:8} {:>16} {:>10}  not representable: {e}", kind.name(), "-", 0))?,
+            Err(e) => {
+                let e = scenario::locate(&loaded.text, &input.set, e);
+                say(out, format_args!("{:8} {:>16} {:>10}  not representable: {e}", kind.name(), "-", 0))?;
+            }
             Ok(d) => {
                 let status = match d.failure {
                     None => "completed".to_owned(),

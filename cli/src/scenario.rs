@@ -360,8 +360,10 @@ impl Source<'_> {
 }
 
 /// Applies `--set KEY=VALUE` overrides to the TOML text. KEY is a dotted path into the
-/// document (`simulation.dt`, `particle.0.mass`, `lattice.block.offset`); VALUE is a TOML value
-/// (`0.005`, `"f32"`, `[1.0, 0.0]`).
+/// document (`simulation.dt`, `particle.0.mass`, `lattice.block.offset`); tables missing on the
+/// way are created, and an index one past the end of an array of tables appends an entry.
+/// VALUE is a TOML value (`0.005`, `"f32"`, `[1.0, 0.0]`, `true`); a bare word that is not
+/// one (`f32`, `rk4`, `q16.16`) is taken as a string.
 ///
 /// # Errors
 ///
@@ -374,8 +376,13 @@ pub fn apply_overrides(text: &str, overrides: &[String]) -> Result<String, Scena
     for o in overrides {
         let usage = |message: String| ScenarioError { line: None, field: Some(format!("--set {o}")), message };
         let (key, value) = o.split_once('=').ok_or_else(|| usage("expected KEY=VALUE".into()))?;
-        let value =
-            toml_edit::Value::from_str(value.trim()).map_err(|e| usage(format!("VALUE is not a TOML value: {e}")))?;
+        let value = value.trim();
+        let bare = !value.is_empty() && value.chars().all(|c| c.is_ascii_alphanumeric() || "._+-".contains(c));
+        let value = match toml_edit::Value::from_str(value) {
+            Ok(v) => v,
+            Err(_) if bare => toml_edit::Value::from(value),
+            Err(e) => return Err(usage(format!("VALUE is not a TOML value: {}", e.to_string().trim()))),
+        };
         let path: Vec<&str> = key.trim().split('.').collect();
         if path.iter().any(|p| p.is_empty()) {
             return Err(usage("malformed KEY".into()));
@@ -393,19 +400,34 @@ fn set_in(table: &mut dyn toml_edit::TableLike, path: &[&str], value: toml_edit:
             table.insert(key, toml_edit::Item::Value(value));
             Ok(())
         }
-        [key, rest @ ..] => match table.get_mut(key) {
-            Some(toml_edit::Item::ArrayOfTables(array)) => {
-                let (index, rest) = rest.split_first().ok_or_else(|| format!("\"{key}\" needs an index"))?;
-                let i: usize = index.parse().map_err(|_| format!("\"{index}\" must be an index into \"{key}\""))?;
-                let len = array.len();
-                let t =
-                    array.get_mut(i).ok_or_else(|| format!("index {i} out of range (\"{key}\" has {len} entries)"))?;
-                set_in(t, rest, value)
+        [key, rest @ ..] => {
+            if table.get(key).is_none() {
+                let item = match rest.first() {
+                    Some(index) if index.parse::<usize>().is_ok() => {
+                        toml_edit::Item::ArrayOfTables(toml_edit::ArrayOfTables::new())
+                    }
+                    _ => toml_edit::Item::Table(toml_edit::Table::new()),
+                };
+                table.insert(key, item);
             }
-            Some(toml_edit::Item::Table(t)) => set_in(t, rest, value),
-            Some(toml_edit::Item::Value(toml_edit::Value::InlineTable(t))) => set_in(t, rest, value),
-            _ => Err(format!("no table \"{key}\"")),
-        },
+            match table.get_mut(key) {
+                Some(toml_edit::Item::ArrayOfTables(array)) => {
+                    let (index, rest) = rest.split_first().ok_or_else(|| format!("\"{key}\" needs an index"))?;
+                    let i: usize = index.parse().map_err(|_| format!("\"{index}\" must be an index into \"{key}\""))?;
+                    let len = array.len();
+                    if i == len {
+                        array.push(toml_edit::Table::new());
+                    }
+                    let t = array.get_mut(i).ok_or_else(|| {
+                        format!("index {i} out of range (\"{key}\" has {len} entries; {len} appends one)")
+                    })?;
+                    set_in(t, rest, value)
+                }
+                Some(toml_edit::Item::Table(t)) => set_in(t, rest, value),
+                Some(toml_edit::Item::Value(toml_edit::Value::InlineTable(t))) => set_in(t, rest, value),
+                _ => Err(format!("\"{key}\" is a value, not a table")),
+            }
+        }
     }
 }
 
@@ -463,17 +485,41 @@ pub fn parse_with_overrides(text: &str, overrides: &[String], default_name: &str
         return parse(text, default_name);
     }
     let modified = apply_overrides(text, overrides)?;
-    parse(&modified, default_name).map_err(|mut e| {
-        let Some(field) = e.field.clone() else { return e };
-        if let Some(o) = overrides.iter().find(|o| o.split_once('=').is_some_and(|(k, _)| bracketed(k.trim()) == field))
-        {
-            e.line = None;
-            e.field = Some(format!("--set {o}"));
-        } else {
-            e.line = (1..=text.lines().count()).find(|&l| field_at(text, l).as_deref() == Some(field.as_str()));
-        }
-        e
-    })
+    parse(&modified, default_name).map_err(|e| locate(text, overrides, e))
+}
+
+/// Names where an error of a scenario built from `text` and `overrides` comes from: a field
+/// set or created by `--set` is reported as that option, any other at its line in `text` (the
+/// line of its table for a lattice node's field). Errors that already have a line are kept.
+pub fn locate(text: &str, overrides: &[String], mut e: ScenarioError) -> ScenarioError {
+    if e.line.is_some() && overrides.is_empty() {
+        return e;
+    }
+    let Some(field) = e.field.clone() else { return e };
+    let key_of = |o: &String| o.split_once('=').map(|(k, _)| bracketed(k.trim()));
+    let exact = overrides.iter().find(|o| key_of(o).is_some_and(|k| k == field));
+    // a table that --set created: its errors are the option's
+    let created = overrides.iter().find(|o| {
+        key_of(o).is_some_and(|k| k.starts_with(&format!("{field}.")) || k.starts_with(&format!("{field}[")))
+    });
+    let created = created.filter(|_| !text.contains(&format!("[{field}]")) && !text.contains(&format!("[[{field}]]")));
+    if let Some(o) = exact.or(created) {
+        e.line = None;
+        e.field = Some(format!("--set {o}"));
+        return e;
+    }
+    let lines = text.lines().count();
+    let line_of = |name: &str| (1..=lines).find(|&l| field_at(text, l).as_deref() == Some(name));
+    e.line = line_of(&field).or_else(|| {
+        // a lattice node's field, or a field left at its default: the line of its table
+        let table = if field.starts_with("lattice node") { "lattice" } else { field.split('.').next()? };
+        let table = table.split('[').next()?;
+        (1..=lines).find(|&l| {
+            let t = text.lines().nth(l - 1).unwrap_or("").trim();
+            t == format!("[{table}]") || t == format!("[[{table}]]")
+        })
+    });
+    e
 }
 
 /// `particle.0.mass` as the validator names it, `particle[0].mass`.
@@ -564,7 +610,11 @@ pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> 
             _ => src.err(
                 v.span(),
                 field,
-                format!("particle index {i} out of range (the scenario has {n} particles, 0 to {})", n - 1),
+                format!(
+                    "particle index {i} out of range (the scenario has {}, 0 to {})",
+                    if n == 1 { "1 particle".to_owned() } else { format!("{n} particles") },
+                    n - 1
+                ),
             ),
         }
     };

@@ -38,7 +38,10 @@ fn every_shipped_scenario_runs() {
     let dir = tempfile::tempdir().unwrap();
     let mut names: Vec<String> = std::fs::read_dir(scenarios())
         .unwrap()
-        .filter_map(|e| e.ok()?.path().file_stem()?.to_str().map(str::to_owned))
+        .filter_map(|e| {
+            let path = e.ok()?.path();
+            (path.extension()? == "toml").then(|| path.file_stem()?.to_str().map(str::to_owned))?
+        })
         .collect();
     names.sort();
     assert!(names.len() >= 9, "{names:?}");
@@ -180,6 +183,49 @@ fn set_overrides_fields() {
     assert_eq!(rows[10][1], "0.05");
     // v1 = -dt k x0 / m = -0.005 * 4 / 2
     assert_eq!(rows[1][4].parse::<f64>().unwrap(), -0.01);
+}
+
+/// `--set` takes bare words as strings and creates missing tables and array entries.
+#[test]
+fn set_creates_what_is_missing() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "osc.toml", OSC);
+    let check = |args: &[&str], expected: &str| {
+        motes().arg("check").arg(&path).args(args).assert().success().stdout(predicate::str::contains(expected));
+    };
+    check(&["--set", "simulation.scalar=f32", "--set", "simulation.integrator=rk4"], "1D, f32, rk4,");
+    check(&["--set", "simulation.scalar=q16.16"], "q16.16");
+    check(&["--set", "particle.1.position=[2.0]", "--set", "particle.1.mass=1"], "ok (2 particles,");
+    check(&["--set", "drag.coefficient=0.1"], "ok (1 particle,");
+    let lattice = [
+        "--set",
+        "simulation.dimensions=2",
+        "--set",
+        "particle.0.position=[0.0, 0.0]",
+        "--set",
+        "anchor.0.at=[0.0, 0.0]",
+        "--set",
+        "lattice.cells=[2,2]",
+        "--set",
+        "lattice.spacing=0.1",
+        "--set",
+        "lattice.pinned=boundary",
+    ];
+    check(&lattice, "ok (10 particles, 2D");
+    motes()
+        .arg("check")
+        .arg(&path)
+        .args(["--set", "lattice.cells=[2,2]"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--set lattice.cells=[2,2]: missing field `spacing`"));
+    motes()
+        .arg("check")
+        .arg(&path)
+        .args(["--set", "particle.3.mass=1"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("index 3 out of range (\"particle\" has 1 entries; 1 appends one)"));
 }
 
 #[test]
@@ -346,10 +392,26 @@ fn bad_scenarios_exit_2_naming_field_and_line() {
     };
     fail(
         &["check", "--set", "particle.0.position=[40000.0]", "--set", "simulation.scalar=\"q16.16\""],
-        "particle[0].position: 40000 cannot be represented in q16.16",
+        "--set particle.0.position=[40000.0]: 40000 cannot be represented in q16.16",
     );
-    fail(&["check", "--set", "particle.0.mass=0.00001", "--set", "simulation.scalar=\"q16.16\""], "particle[0].mass");
-    fail(&["check", "--set", "nothing.dt=1"], "--set nothing.dt=1: no table \"nothing\"");
+    fail(
+        &["check", "--set", "particle.0.mass=0.00001", "--set", "simulation.scalar=\"q16.16\""],
+        "--set particle.0.mass=0.00001: fixed-point overflow",
+    );
+    // values the scalar cannot hold name their line
+    let far = write(dir.path(), "far.toml", &OSC.replace("position = [1.0]", "position = [40000.0]"));
+    motes().args(["check", "--set", "simulation.scalar=q16.16"]).arg(&far).assert().code(2).stderr(
+        predicate::str::contains("far.toml: line 9: particle[0].position: 40000 cannot be represented in q16.16"),
+    );
+    let stiff = write(dir.path(), "stiff.toml", &OSC.replace("stiffness = 4.0", "stiffness = 1e30"));
+    motes()
+        .args(["check", "--set", "simulation.scalar=q16.16"])
+        .arg(&stiff)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("line 15: anchor[0].stiffness: 1e30 cannot be represented in q16.16"));
+    fail(&["check", "--set", "nothing.dt=1"], "--set nothing.dt=1: unknown field `nothing`");
+    fail(&["check", "--set", "simulation.dt.x=1"], "--set simulation.dt.x=1: \"dt\" is a value, not a table");
     fail(&["check", "--set", "simulation.dt"], "expected KEY=VALUE");
     fail(&["check", "--set", "particle.9.mass=1"], "index 9 out of range");
     fail(&["check", "--set", "simulation.dt=@"], "VALUE is not a TOML value");

@@ -27,7 +27,11 @@ fn every_recorded_scenario_input_passes() {
 fn shipped_scenarios_pass_the_harness_with_overrides() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
     for entry in std::fs::read_dir(dir).unwrap() {
-        let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let text = std::fs::read_to_string(path).unwrap();
         scenario::check_text(&text, &[]);
         scenario::check_text(&text, &["simulation.dt=-1".to_owned(), "simulation.scalar=\"q8.24\"".to_owned()]);
     }
