@@ -74,6 +74,12 @@ impl Estimate {
             outputs.push((p.display().to_string(), points.saturating_mul(USD_POINT).saturating_add(faces)));
             memory = memory.saturating_add(frames.saturating_mul(32));
         }
+        if let Some(p) = &plan.gif {
+            // line drawings compress to a few tens of kilobytes a frame
+            let kept = frames.min(crate::output::gif::MAX_FRAMES as u64 + 1);
+            outputs.push((p.display().to_string(), kept * 40_000));
+            memory = memory.saturating_add(kept * 4096 * 24);
+        }
         Self { particles, frames, memory, outputs }
     }
 

@@ -39,7 +39,7 @@ struct Input {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scenario and write its outputs (default: out/NAME.usda and out/NAME.png).
+    /// Run a scenario and write its outputs (default: out/NAME.usda, NAME.png and NAME.gif).
     #[command(after_help = exit::TABLE)]
     Run {
         #[command(flatten)]
@@ -50,14 +50,17 @@ enum Command {
         /// USD ASCII output path.
         #[arg(long, value_name = "PATH")]
         usd: Option<PathBuf>,
-        /// PNG plot output path.
+        /// PNG picture output path (mesh snapshots or trajectories, and the energies).
         #[arg(long, value_name = "PATH")]
         plot: Option<PathBuf>,
-        /// Directory for the default outputs NAME.usda and NAME.png.
-        #[arg(long, value_name = "DIR", conflicts_with_all = ["csv", "usd", "plot"])]
+        /// Animated GIF output path.
+        #[arg(long, value_name = "PATH")]
+        gif: Option<PathBuf>,
+        /// Directory for the default outputs NAME.usda, NAME.png and NAME.gif.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["csv", "usd", "plot", "gif"])]
         out: Option<PathBuf>,
         /// Write no output files.
-        #[arg(long, conflicts_with_all = ["csv", "usd", "plot", "out"])]
+        #[arg(long, conflicts_with_all = ["csv", "usd", "plot", "gif", "out"])]
         no_output: bool,
         /// Refuse to run when the outputs' estimated size is above this.
         #[arg(long, value_name = "SIZE", default_value = "2G", value_parser = budget::parse_size)]
@@ -173,18 +176,18 @@ fn dispatch(command: Command) -> Result<(), Failure> {
         Command::Check { input } => check(&input),
         Command::Advise { input } => advise(&input),
         Command::Compare { input } => compare(&input),
-        Command::Run { input, csv, usd, plot, out, no_output, max_output, quiet, verbose } => {
+        Command::Run { input, csv, usd, plot, gif, out, no_output, max_output, quiet, verbose } => {
             let loaded = load(&input)?;
             let s = &loaded.scenario;
-            let explicit = csv.is_some() || usd.is_some() || plot.is_some();
+            let explicit = csv.is_some() || usd.is_some() || plot.is_some() || gif.is_some();
             let dir = out.unwrap_or_else(|| PathBuf::from("out"));
             let plan = if no_output {
                 Plan::default()
             } else if explicit {
-                Plan { csv, usd, plot, keep_frames: false }
+                Plan { csv, usd, plot, gif, keep_frames: false }
             } else {
                 let named = |ext: &str| Some(dir.join(format!("{}.{ext}", s.name)));
-                Plan { csv: None, usd: named("usda"), plot: named("png"), keep_frames: false }
+                Plan { csv: None, usd: named("usda"), plot: named("png"), gif: named("gif"), keep_frames: false }
             };
             within(&input, &Estimate::of(s, &plan, 0), max_output)?;
             distinct(&input.scenario, &plan)?;

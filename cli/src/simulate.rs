@@ -259,7 +259,15 @@ impl<S: Scalar, const D: usize> Stepper<'_, '_, S, D> {
         };
         // A frame that ends the run (an output could not take it), or an I/O error.
         let record = |outputs: &mut Outputs, sys: &DynSystem<S, F, D>, index: usize, time: f64| {
-            let frame = FrameRef { index, time, positions: sys.positions(), velocities: sys.velocities() };
+            let energy = if outputs.wants_energy() {
+                match (sys.kinetic_energy(), sys.potential_energy()) {
+                    (Ok(k), Ok(p)) => Some([k.to_f64(), p.to_f64()]),
+                    _ => None,
+                }
+            } else {
+                None
+            };
+            let frame = FrameRef { index, time, positions: sys.positions(), velocities: sys.velocities(), energy };
             match outputs.record(&frame) {
                 Ok(()) => Ok(None),
                 Err(e @ OutputError::Unrepresentable { .. }) => Ok(Some(End::Unrepresentable(e))),

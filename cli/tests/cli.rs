@@ -75,13 +75,18 @@ fn every_shipped_scenario_runs() {
         assert!(usd.contains(if dims == 2 { "upAxis = \"Y\"" } else { "upAxis = \"Z\"" }), "{name}");
         let png = std::fs::read(file("png")).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+        let size = |at: usize| u32::from_be_bytes([png[at], png[at + 1], png[at + 2], png[at + 3]]);
+        assert_eq!((size(16), size(20)), (1280, 900), "{name}");
     }
     let out = dir.path().join("defaults");
     motes().args(["run", "--quiet", "--out"]).arg(&out).arg(scenario("hanging-chain")).assert().success();
     let mut written: Vec<String> =
         std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     written.sort();
-    assert_eq!(written, ["hanging-chain.png", "hanging-chain.usda"]);
+    assert_eq!(written, ["hanging-chain.gif", "hanging-chain.png", "hanging-chain.usda"]);
+    let gif = std::fs::read(out.join("hanging-chain.gif")).unwrap();
+    assert_eq!(&gif[..6], b"GIF89a");
+    assert_eq!((u16::from_le_bytes([gif[6], gif[7]]), u16::from_le_bytes([gif[8], gif[9]])), (400, 320));
 }
 
 /// The main demo (the seed's pinch, latticeMeshElasticityTest2): 401 frames of 1681 nodes, the

@@ -4,6 +4,8 @@
 
 pub mod csv;
 pub mod file;
+pub mod gif;
+pub mod picture;
 pub mod plot;
 pub mod usd;
 
@@ -26,6 +28,8 @@ pub struct FrameRef<'a, S, const D: usize> {
     pub positions: &'a [[S; D]],
     /// Velocities.
     pub velocities: &'a [[S; D]],
+    /// Kinetic and potential energy, when [`Outputs::wants_energy`] (and they did not overflow).
+    pub energy: Option<[f64; 2]>,
 }
 
 /// One recorded frame, converted to `f64` and padded to 3D (for comparisons and tests).
@@ -113,6 +117,8 @@ pub struct Plan {
     pub usd: Option<PathBuf>,
     /// PNG plot.
     pub plot: Option<PathBuf>,
+    /// Animated GIF.
+    pub gif: Option<PathBuf>,
     /// Keep every frame in memory ([`Outputs::frames`]).
     pub keep_frames: bool,
 }
@@ -120,9 +126,14 @@ pub struct Plan {
 impl Plan {
     /// The files this plan writes (standard output excluded).
     pub fn files(&self) -> impl Iterator<Item = &Path> {
-        [self.csv.as_deref().filter(|p| *p != Path::new("-")), self.usd.as_deref(), self.plot.as_deref()]
-            .into_iter()
-            .flatten()
+        [
+            self.csv.as_deref().filter(|p| *p != Path::new("-")),
+            self.usd.as_deref(),
+            self.plot.as_deref(),
+            self.gif.as_deref(),
+        ]
+        .into_iter()
+        .flatten()
     }
 }
 
@@ -131,6 +142,7 @@ pub struct Outputs {
     csv: Option<csv::CsvWriter>,
     usd: Option<usd::UsdWriter>,
     plot: Option<plot::PlotRecorder>,
+    gif: Option<gif::GifRecorder>,
     frames: Option<Vec<Frame>>,
     positions: Vec<[f64; 3]>,
     velocities: Vec<[f64; 3]>,
@@ -157,12 +169,19 @@ impl Outputs {
             None => None,
         };
         let usd = plan.usd.as_deref().map(|p| usd::UsdWriter::create(p, scenario, lattice, particles)).transpose()?;
-        let plot =
-            plan.plot.as_deref().map(|p| plot::PlotRecorder::new(p, scenario, lattice, particles)).transpose()?;
+        let frames = scenario.steps / scenario.output_every.max(1) + 1;
+        let plot = plan
+            .plot
+            .as_deref()
+            .map(|p| plot::PlotRecorder::new(p, scenario, lattice, particles, frames))
+            .transpose()?;
+        let gif =
+            plan.gif.as_deref().map(|p| gif::GifRecorder::new(p, scenario, lattice, particles, frames)).transpose()?;
         let mut outputs = Self {
             csv,
             usd,
             plot,
+            gif,
             frames: plan.keep_frames.then(Vec::new),
             positions: Vec::new(),
             velocities: Vec::new(),
@@ -191,7 +210,7 @@ impl Outputs {
                 q
             }));
         };
-        let needs_wide = self.usd.is_some() || self.plot.is_some() || self.frames.is_some();
+        let needs_wide = self.usd.is_some() || self.plot.is_some() || self.gif.is_some() || self.frames.is_some();
         if needs_wide {
             wide(frame.positions, &mut self.positions);
         }
@@ -205,7 +224,10 @@ impl Outputs {
             u.frame(frame.index, &self.positions)?;
         }
         if let Some(p) = self.plot.as_mut() {
-            p.frame(frame.time, &self.positions);
+            p.frame(frame.index, frame.time, &self.positions, frame.energy);
+        }
+        if let Some(g) = self.gif.as_mut() {
+            g.frame(frame.index, frame.time, &self.positions);
         }
         if let Some(frames) = self.frames.as_mut() {
             wide(frame.velocities, &mut self.velocities);
@@ -218,6 +240,11 @@ impl Outputs {
         }
         self.recorded += 1;
         Ok(())
+    }
+
+    /// Whether an output shows energies (the step loop computes them only then).
+    pub fn wants_energy(&self) -> bool {
+        self.plot.as_ref().is_some_and(plot::PlotRecorder::wants_energy)
     }
 
     /// The frames kept (empty unless the plan asked for them).
@@ -240,6 +267,9 @@ impl Outputs {
         }
         if let Some(p) = self.plot {
             written.push(p.finish(scenario)?);
+        }
+        if let Some(g) = self.gif {
+            written.push(g.finish(scenario)?);
         }
         Ok(written)
     }
