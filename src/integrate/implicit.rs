@@ -41,7 +41,7 @@ use crate::{Force, JacobianProduct, Scalar, State, StepError};
 /// rounding floor (an inexact Newton step is fine: the Newton test above decides).
 ///
 /// Accuracy: each step is solved to the rounding floor of its residual, so the implicit
-/// schemes add no error of their own beyond the scalar's rounding (tests/numerics.rs: on
+/// schemes add no error of their own beyond the scalar's rounding (tests/suite/numerics.rs: on
 /// random nonlinear networks, f32 and Q8.24 within 5e-6 and Q16.16 within 1.5e-3 of f64, as
 /// the explicit schemes are).
 ///

@@ -2,7 +2,7 @@
 //! oscillator and an 8 x 8 lattice (zero-rest-length springs, pinned boundary, lifted centre),
 //! in f32 and Q16.16, with Forward Euler and a higher-order integrator. Each reports an FNV-1a
 //! digest of the raw bits of its final state. Pure `no_std` code over `motes`, which the host
-//! test (`tests/firmware_digests.rs`) runs too.
+//! test (`tests/suite/firmware_digests.rs`) runs too.
 
 use fixed::types::I16F16;
 use motes::{AnchorSpring, ForwardEuler, Integrator, Midpoint, Particle, Rk4, Scalar, Spring, StepError, System};

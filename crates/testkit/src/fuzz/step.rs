@@ -1,6 +1,6 @@
 //! Fuzz harnesses for the library's steps: systems built from arbitrary bytes, invariants
 //! checked after every step. Shared by the cargo-fuzz targets and by the stable regression
-//! tests in `tests/fuzz_regressions.rs` (included there with `#[path]`).
+//! tests in `tests/suite/fuzz_regressions.rs`.
 
 use arbitrary::{Result, Unstructured};
 use motes::{

@@ -1,8 +1,6 @@
 //! Forces: values against hand-computed vectors, composition, momentum and energy.
 
-mod common;
-
-use common::{s, to_f64};
+use crate::common::{s, to_f64};
 use fixed::types::{I8F24, I16F16};
 use motes::{AnchorSpring, Drag, Force, ForwardEuler, Gravity, Particle, Scalar, Spring, State, System};
 

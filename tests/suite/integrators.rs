@@ -1,9 +1,6 @@
 //! Every integrator against the analytic oscillator: observed order, energy behaviour, stiffness.
-#![allow(clippy::needless_range_loop)] // per-axis checks read clearer with indices
 
-mod common;
-
-use common::{REGIMES, observed_orders, s};
+use crate::common::{REGIMES, observed_orders, s};
 use fixed::types::I16F16;
 use motes::{
     AnchorSpring, BackwardEuler, DampedOscillator, ForwardEuler, Heun, ImplicitMidpoint, Integrator, Midpoint,

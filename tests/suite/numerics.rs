@@ -12,9 +12,7 @@
 //!   inside the range.
 //! - RK4 in Q8.24 under an acceleration near the top of its range.
 
-mod common;
-
-use common::s;
+use crate::common::s;
 use fixed::types::{I8F24, I16F16};
 use motes::{
     AnchorSpring, BackwardEuler, Drag, DynSystem, ForwardEuler, Gravity, Heun, ImplicitMidpoint, Integrator, Midpoint,

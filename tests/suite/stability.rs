@@ -1,8 +1,6 @@
 //! The stability advisor, the stiff lattice, and the guard.
 
-mod common;
-
-use common::{s, seed_lattice};
+use crate::common::{s, seed_lattice};
 use motes::{
     AnchorSpring, BackwardEuler, DynSystem, ForwardEuler, Guarded, Heun, Integrator, Midpoint, Particle, Rk4,
     StabilityBounds, StepError, SymplecticEuler, System, VelocityVerlet,
@@ -374,7 +372,7 @@ struct LinearNetwork {
 }
 
 fn linear_networks() -> Vec<LinearNetwork> {
-    let text = include_str!("data/stability_limits.txt");
+    let text = include_str!("../data/stability_limits.txt");
     let mut out = Vec::new();
     let (mut limits, mut particles, mut springs, mut anchors) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for line in text.lines().filter(|l| !l.starts_with('#')) {

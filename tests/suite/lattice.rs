@@ -1,8 +1,6 @@
 //! The seed's lattice demo, latticeMeshElasticityTest2.
 
-mod common;
-
-use common::seed_lattice;
+use crate::common::seed_lattice;
 use fixed::types::I16F16;
 use motes::{DynSystem, ForwardEuler, Particle, Scalar, Spring, System};
 

@@ -1,6 +1,5 @@
 //! The closed-form damped oscillator against independently computed values.
 // Reference values keep the 20 digits mpmath printed; the table is a plain tuple list.
-#![allow(clippy::excessive_precision, clippy::type_complexity)]
 
 use motes::{ConfigError, DampedOscillator, Parameter, Regime};
 

@@ -40,8 +40,8 @@ fn run<S: Scalar>(dt: Option<S>) -> (S, [S; 3]) {
 
 #[test]
 fn readme_holds_the_example_verbatim() {
-    let readme = include_str!("../README.md");
-    let example = include_str!("../firmware/src/bin/readme_cloth.rs");
+    let readme = include_str!("../../README.md");
+    let example = include_str!("../../firmware/src/bin/readme_cloth.rs");
     assert!(readme.contains(example.trim_end()), "README.md must hold firmware/src/bin/readme_cloth.rs verbatim");
 }
 
@@ -49,7 +49,7 @@ fn readme_holds_the_example_verbatim() {
 fn host_prints_the_committed_line_and_agrees_with_f64() {
     let (dt, corner) = run::<I16F16>(None);
     let line = format!("dt {} corner {} {} {}", dt, corner[0], corner[1], corner[2]);
-    assert_eq!(line, include_str!("../firmware/readme_cloth.txt").trim_end());
+    assert_eq!(line, include_str!("../../firmware/readme_cloth.txt").trim_end());
     // The same steps in f64 (dt exactly as Q16.16 has it): Q16.16 rounds each of 1000 steps'
     // increments to 2^-16 (1.5e-5); the corner agrees to 100 such units.
     let (_, exact) = run::<f64>(Some(dt.to_f64()));

@@ -1,9 +1,7 @@
 //! `GridSprings` against the equivalent list of `Spring`s, and fixed point against an
 //! independent integer reference, bit for bit.
 
-mod common;
-
-use common::{s, to_f64};
+use crate::common::{s, to_f64};
 use fixed::types::{I8F24, I16F16};
 use motes::{
     ConfigError, Derivative, DynSystem, Evaluate, Force, ForwardEuler, GridSprings, JacobianProduct, Kernel, Particle,
@@ -384,7 +382,7 @@ fn fixed_point_span_false_alarm_and_true_overflow() {
 #[test]
 fn grid_lattice_steps_like_the_spring_list() {
     // The seed lattice, 21 x 21, 300 Forward Euler and 300 symplectic Euler steps.
-    let (particles, springs) = common::seed_lattice::<f64>(21, 0.05, 1.0, 0.2, 0.3);
+    let (particles, springs) = crate::common::seed_lattice::<f64>(21, 0.05, 1.0, 0.2, 0.3);
     let grid = GridSprings::new(21, 21, 1.0).unwrap().with_damping(0.2).unwrap();
     let mut with_list = DynSystem::new(&particles, springs).unwrap();
     let mut with_grid = DynSystem::new(&particles, grid).unwrap();

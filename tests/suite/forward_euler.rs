@@ -1,8 +1,6 @@
 //! Forward Euler against the analytic damped oscillator and its own recurrence.
 
-mod common;
-
-use common::{REGIMES, observed_orders, run_oscillators, s, to_f64};
+use crate::common::{REGIMES, observed_orders, run_oscillators, s, to_f64};
 use fixed::types::{I8F24, I16F16};
 use motes::{AnchorSpring, DampedOscillator, ForwardEuler, Particle, Scalar, System};
 

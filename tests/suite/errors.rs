@@ -1,8 +1,6 @@
 //! Every error case returns its typed error, and a failed step leaves the state unchanged.
 
-mod common;
-
-use common::s;
+use crate::common::s;
 use fixed::types::{I8F24, I16F16};
 use motes::{
     AdvanceError, AnchorSpring, ConfigError, Drag, ForwardEuler, Gravity, Parameter, Particle, Scalar, Spring,

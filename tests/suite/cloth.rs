@@ -1,9 +1,7 @@
 //! The cloth builder: spring counts, rest lengths from the layout (a cloth starts at rest),
 //! pinning, and in-place construction, for every scalar.
 
-mod common;
-
-use common::s;
+use crate::common::s;
 use fixed::types::{I8F24, I16F16};
 use motes::{Cloth, ConfigError, Force, ForwardEuler, Links, Pin, Scalar, Spring, State, System};
 

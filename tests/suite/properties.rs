@@ -1,7 +1,5 @@
 //! Property tests (proptest, fixed seed): invariants of every step on random systems.
 
-mod common;
-
 use motes_testkit::fuzz::step as harness;
 
 use fixed::types::I16F16;
@@ -70,7 +68,7 @@ fn build<S: Scalar>(c: &Case) -> Option<DynSystem<S, Forces<S>, 2>> {
     let mut springs = Vec::new();
     for &(a, b, k, l, damp, axial) in &c.springs {
         // Mostly valid indices (index 9 may be out of range); self-springs are skipped here,
-        // their rejection is tested in tests/errors.rs.
+        // their rejection is tested in tests/suite/errors.rs.
         let (a, b) = if a == 9 { (a, b) } else { (a % particles.len(), b % particles.len()) };
         let Ok(s) = Spring::new(a, b, S::from_f64(k)?) else { continue };
         springs.push(
