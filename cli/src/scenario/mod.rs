@@ -1,0 +1,195 @@
+//! Scenario files: TOML parsing (`sections`: one parser per section), `--set` overrides
+//! (`overrides`), and validation that names the field and its line (`source`).
+
+mod overrides;
+mod raw;
+mod sections;
+mod source;
+
+use std::fmt;
+
+pub use overrides::{apply_overrides, locate, parse_with_overrides};
+pub use sections::parse;
+
+/// A rejected scenario or command line: exit code 2.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ScenarioError {
+    /// 1-based line in the scenario file, when known.
+    pub line: Option<usize>,
+    /// The offending field, as a dotted path (`particle[1].mass`), when known.
+    pub field: Option<String>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(line) = self.line {
+            write!(f, "line {line}: ")?;
+        }
+        if let Some(field) = &self.field {
+            write!(f, "{field}: ")?;
+        }
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+/// The number formats a scenario can run in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScalarKind {
+    /// IEEE single precision.
+    F32,
+    /// IEEE double precision.
+    F64,
+    /// Q16.16 fixed point.
+    Q16_16,
+    /// Q8.24 fixed point.
+    Q8_24,
+}
+
+impl ScalarKind {
+    /// All formats, as named in scenario files.
+    pub const ALL: [(&'static str, ScalarKind); 4] =
+        [("f32", Self::F32), ("f64", Self::F64), ("q16.16", Self::Q16_16), ("q8.24", Self::Q8_24)];
+
+    /// The scenario-file name.
+    pub fn name(self) -> &'static str {
+        Self::ALL.iter().find(|(_, k)| *k == self).map_or("?", |(n, _)| n)
+    }
+}
+
+/// A validated particle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParticleSpec {
+    /// Position (D numbers).
+    pub position: Vec<f64>,
+    /// Velocity (D numbers).
+    pub velocity: Vec<f64>,
+    /// Mass; `None` when pinned.
+    pub mass: Option<f64>,
+}
+
+/// A validated anchor spring.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnchorSpec {
+    /// Particle index.
+    pub particle: usize,
+    /// Anchor point.
+    pub at: Vec<f64>,
+    /// Stiffness.
+    pub stiffness: f64,
+    /// Damping.
+    pub damping: f64,
+}
+
+/// A validated spring.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpringSpec {
+    /// First particle.
+    pub a: usize,
+    /// Second particle.
+    pub b: usize,
+    /// Stiffness.
+    pub stiffness: f64,
+    /// Rest length.
+    pub rest_length: f64,
+    /// Isotropic damping.
+    pub damping: f64,
+    /// Axial damping.
+    pub axial_damping: f64,
+}
+
+/// Output faces of a lattice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Faces {
+    /// One quad per cell.
+    Quads,
+    /// Two triangles per cell.
+    Triangles,
+}
+
+/// Which lattice nodes are pinned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pinned {
+    /// None.
+    None,
+    /// The boundary.
+    Boundary,
+    /// Every node (purely prescribed motion).
+    All,
+}
+
+/// Prescribed motion of pinned lattice nodes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Motion {
+    /// They stay.
+    None,
+    /// The seed's half-cylinder bend: at frame f the sheet is bent by the angle pi f / frames.
+    Bend,
+}
+
+/// A validated `[lattice]` section.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LatticeSpec {
+    /// Cells along the two lattice axes (nodes = cells + 1).
+    pub cells: [usize; 2],
+    /// Grid spacing.
+    pub spacing: f64,
+    /// Output faces.
+    pub faces: Faces,
+    /// Generate zero-rest-length springs to the 4 neighbours.
+    pub springs: bool,
+    /// Their stiffness.
+    pub stiffness: f64,
+    /// Their relative-velocity damping.
+    pub damping: f64,
+    /// Mass of each free node.
+    pub mass: f64,
+    /// Which nodes are pinned.
+    pub pinned: Pinned,
+    /// The displaced centre block: side (nodes) and offset.
+    pub block: Option<(usize, Vec<f64>)>,
+    /// Gauss-Seidel relaxation sweeps before the run, block held.
+    pub relax: usize,
+    /// Sweeps after every frame (quasi-static demos).
+    pub relax_each_frame: usize,
+    /// Prescribed motion of the pinned nodes.
+    pub motion: Motion,
+    /// Frames over which the bend completes.
+    pub motion_frames: usize,
+}
+
+/// A validated scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// Name for output files.
+    pub name: String,
+    /// Number format.
+    pub scalar: ScalarKind,
+    /// 1, 2 or 3.
+    pub dimensions: usize,
+    /// A name of the [integrator registry](crate::integrators).
+    pub integrator: String,
+    /// Sub-step.
+    pub dt: f64,
+    /// Number of sub-steps.
+    pub steps: usize,
+    /// Record every n-th sub-step.
+    pub output_every: usize,
+    /// Explicit particles (a lattice's nodes come first, then these).
+    pub particles: Vec<ParticleSpec>,
+    /// Anchor springs.
+    pub anchors: Vec<AnchorSpec>,
+    /// Springs.
+    pub springs: Vec<SpringSpec>,
+    /// Gravity.
+    pub gravity: Option<Vec<f64>>,
+    /// Drag coefficient.
+    pub drag: Option<f64>,
+    /// Lattice generator.
+    pub lattice: Option<LatticeSpec>,
+    /// Particles to plot (default: the first few).
+    pub plot: Option<Vec<usize>>,
+}

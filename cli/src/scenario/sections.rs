@@ -1,0 +1,264 @@
+//! One parser per section of a scenario file, each validating its values and naming the field
+//! and line of the first problem.
+
+use toml::Spanned;
+
+use super::overrides::parse_error;
+use super::raw::{RawAnchor, RawLattice, RawParticle, RawPlot, RawScenario, RawSimulation, RawSpring};
+use super::source::Source;
+use super::{
+    AnchorSpec, Faces, LatticeSpec, Motion, ParticleSpec, Pinned, ScalarKind, Scenario, ScenarioError, SpringSpec,
+};
+
+/// Parses and validates a scenario.
+///
+/// # Errors
+///
+/// A [`ScenarioError`] naming the field and line of the first problem.
+pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> {
+    let raw: RawScenario = toml::from_str(text).map_err(|e| parse_error(text, e.message(), e.span()))?;
+    let src = Source { text };
+    let sim = simulation(&src, &raw.simulation, default_name)?;
+    let dims = sim.dimensions;
+    let lattice = raw.lattice.as_ref().map(|l| lattice(&src, l, dims)).transpose()?;
+    let nodes = lattice.as_ref().map_or(0, |l| (l.cells[0] + 1) * (l.cells[1] + 1));
+    let particles = particles(&src, &raw.particle, dims)?;
+    let count = nodes + particles.len();
+    if count == 0 {
+        return src.err(
+            raw.simulation.span(),
+            "particle",
+            "the scenario has no particles (add [[particle]] or [lattice])",
+        );
+    }
+    let index = Indexer { src: &src, count };
+    Ok(Scenario {
+        particles,
+        anchors: anchors(&src, &index, &raw.anchor, dims)?,
+        springs: springs(&src, &index, &raw.spring)?,
+        gravity: raw
+            .gravity
+            .as_ref()
+            .map(|g| src.vector(&g.get_ref().acceleration, "gravity.acceleration", dims))
+            .transpose()?,
+        drag: raw.drag.as_ref().map(|d| src.non_negative(&d.get_ref().coefficient, "drag.coefficient")).transpose()?,
+        lattice,
+        plot: raw.plot.as_ref().map(|p| plot(&index, p)).transpose()?.flatten(),
+        ..sim
+    })
+}
+
+/// `[simulation]`: a scenario with everything else empty.
+fn simulation(src: &Source<'_>, raw: &Spanned<RawSimulation>, default_name: &str) -> Result<Scenario, ScenarioError> {
+    let sim = raw.get_ref();
+    let names: Vec<(&str, &str)> = crate::integrators::all().iter().map(|e| (e.name, e.name)).collect();
+    let name = sim.name.as_ref().map_or_else(|| default_name.to_owned(), |n| n.get_ref().clone());
+    if name.is_empty() || name.contains(['/', '\\']) {
+        let span = sim.name.as_ref().map_or(raw.span(), Spanned::span);
+        return src.err(span, "simulation.name", "must be a non-empty file name without slashes");
+    }
+    Ok(Scenario {
+        name,
+        scalar: src.choice(&sim.scalar, "simulation.scalar", &ScalarKind::ALL)?,
+        dimensions: src.count(&sim.dimensions, "simulation.dimensions", 1, 3)?,
+        integrator: src.choice(&sim.integrator, "simulation.integrator", &names)?.to_owned(),
+        dt: src.positive(&sim.dt, "simulation.dt")?,
+        steps: src.count(&sim.steps, "simulation.steps", 0, 1_000_000_000)?,
+        output_every: match &sim.output_every {
+            Some(v) => src.count(v, "simulation.output_every", 1, 1_000_000_000)?,
+            None => 1,
+        },
+        particles: Vec::new(),
+        anchors: Vec::new(),
+        springs: Vec::new(),
+        gravity: None,
+        drag: None,
+        lattice: None,
+        plot: None,
+    })
+}
+
+/// `[[particle]]`.
+fn particles(src: &Source<'_>, raw: &[Spanned<RawParticle>], dims: usize) -> Result<Vec<ParticleSpec>, ScenarioError> {
+    let mut particles = Vec::with_capacity(raw.len());
+    for (i, p) in raw.iter().enumerate() {
+        let f = |name: &str| format!("particle[{i}].{name}");
+        let p = p.get_ref();
+        let position = src.vector(&p.position, &f("position"), dims)?;
+        let velocity = match &p.velocity {
+            Some(v) => src.vector(v, &f("velocity"), dims)?,
+            None => vec![0.0; dims],
+        };
+        let pinned = p.pinned.as_ref().is_some_and(|b| *b.get_ref());
+        let mass = match (&p.mass, pinned) {
+            (Some(m), false) => Some(src.positive(m, &f("mass"))?),
+            (Some(m), true) => {
+                src.positive(m, &f("mass"))?;
+                None
+            }
+            (None, true) => None,
+            (None, false) => {
+                return src.err(p.position.span(), f("mass"), "missing: a particle that is not pinned needs a mass");
+            }
+        };
+        particles.push(ParticleSpec { position, velocity, mass });
+    }
+    Ok(particles)
+}
+
+/// Checks particle indices against the scenario's particle count.
+struct Indexer<'a, 'b> {
+    src: &'a Source<'b>,
+    count: usize,
+}
+
+impl Indexer<'_, '_> {
+    fn index(&self, v: &Spanned<i64>, field: String) -> Result<usize, ScenarioError> {
+        let (i, n) = (*v.get_ref(), self.count);
+        match usize::try_from(i) {
+            Ok(i) if i < n => Ok(i),
+            _ => {
+                let have = if n == 1 { "1 particle".to_owned() } else { format!("{n} particles") };
+                self.src.err(
+                    v.span(),
+                    field,
+                    format!("particle index {i} out of range (the scenario has {have}, 0 to {})", n - 1),
+                )
+            }
+        }
+    }
+}
+
+/// `[[anchor]]`.
+fn anchors(
+    src: &Source<'_>,
+    index: &Indexer<'_, '_>,
+    raw: &[Spanned<RawAnchor>],
+    dims: usize,
+) -> Result<Vec<AnchorSpec>, ScenarioError> {
+    let mut anchors = Vec::with_capacity(raw.len());
+    for (i, a) in raw.iter().enumerate() {
+        let f = |name: &str| format!("anchor[{i}].{name}");
+        let a = a.get_ref();
+        anchors.push(AnchorSpec {
+            particle: index.index(&a.particle, f("particle"))?,
+            at: src.vector(&a.at, &f("at"), dims)?,
+            stiffness: src.non_negative(&a.stiffness, &f("stiffness"))?,
+            damping: a.damping.as_ref().map_or(Ok(0.0), |d| src.non_negative(d, &f("damping")))?,
+        });
+    }
+    Ok(anchors)
+}
+
+/// `[[spring]]`.
+fn springs(
+    src: &Source<'_>,
+    index: &Indexer<'_, '_>,
+    raw: &[Spanned<RawSpring>],
+) -> Result<Vec<SpringSpec>, ScenarioError> {
+    let mut springs = Vec::with_capacity(raw.len());
+    for (i, s) in raw.iter().enumerate() {
+        let f = |name: &str| format!("spring[{i}].{name}");
+        let s = s.get_ref();
+        let (a, b) = (index.index(&s.a, f("a"))?, index.index(&s.b, f("b"))?);
+        if a == b {
+            return src.err(s.b.span(), f("b"), format!("a spring cannot connect particle {a} to itself"));
+        }
+        let opt = |v: &Option<Spanned<f64>>, name: &str| v.as_ref().map_or(Ok(0.0), |v| src.non_negative(v, &f(name)));
+        springs.push(SpringSpec {
+            a,
+            b,
+            stiffness: src.non_negative(&s.stiffness, &f("stiffness"))?,
+            rest_length: opt(&s.rest_length, "rest_length")?,
+            damping: opt(&s.damping, "damping")?,
+            axial_damping: opt(&s.axial_damping, "axial_damping")?,
+        });
+    }
+    Ok(springs)
+}
+
+/// `[plot]`.
+fn plot(index: &Indexer<'_, '_>, raw: &Spanned<RawPlot>) -> Result<Option<Vec<usize>>, ScenarioError> {
+    let Some(list) = raw.get_ref().particles.as_ref() else { return Ok(None) };
+    let mut out = Vec::with_capacity(list.get_ref().len());
+    for (i, p) in list.get_ref().iter().enumerate() {
+        out.push(index.index(&Spanned::new(list.span(), *p), format!("plot.particles[{i}]"))?);
+    }
+    Ok(Some(out))
+}
+
+/// `[lattice]`.
+fn lattice(src: &Source<'_>, l: &Spanned<RawLattice>, dims: usize) -> Result<LatticeSpec, ScenarioError> {
+    let raw = l.get_ref();
+    if dims < 2 {
+        return src.err(l.span(), "lattice", "a lattice needs simulation.dimensions = 2 or 3");
+    }
+    let cells = raw.cells.get_ref();
+    if cells.len() != 2 {
+        return src.err(raw.cells.span(), "lattice.cells", format!("must have 2 numbers (got {})", cells.len()));
+    }
+    let mut c = [0usize; 2];
+    for (k, v) in cells.iter().enumerate() {
+        c[k] = src.count(&Spanned::new(raw.cells.span(), *v), &format!("lattice.cells[{k}]"), 1, 4000)?;
+    }
+    let opt = |v: &Option<Spanned<f64>>, name: &str, default: f64| {
+        v.as_ref().map_or(Ok(default), |v| src.non_negative(v, &format!("lattice.{name}")))
+    };
+    let block = match &raw.block {
+        Some(b) => {
+            let side = match &b.get_ref().size {
+                Some(s) => src.count(s, "lattice.block.size", 1, 4001)?,
+                None => 3,
+            };
+            if side > c[0] + 1 || side > c[1] + 1 {
+                return src.err(b.span(), "lattice.block.size", "the block does not fit the lattice");
+            }
+            Some((side, src.vector(&b.get_ref().offset, "lattice.block.offset", dims)?))
+        }
+        None => None,
+    };
+    let mass = match &raw.mass {
+        Some(m) => src.positive(m, "lattice.mass")?,
+        None => 1.0,
+    };
+    if let Some(m) = &raw.motion
+        && m.get_ref() == "bend"
+        && dims != 3
+    {
+        return src.err(m.span(), "lattice.motion", "the bend needs simulation.dimensions = 3");
+    }
+    Ok(LatticeSpec {
+        cells: c,
+        spacing: src.positive(&raw.spacing, "lattice.spacing")?,
+        faces: match &raw.faces {
+            Some(f) => src.choice(f, "lattice.faces", &[("quads", Faces::Quads), ("triangles", Faces::Triangles)])?,
+            None => Faces::Quads,
+        },
+        springs: raw.springs.as_ref().is_none_or(|s| *s.get_ref()),
+        stiffness: opt(&raw.stiffness, "stiffness", 1.0)?,
+        damping: opt(&raw.damping, "damping", 0.0)?,
+        mass,
+        pinned: match &raw.pinned {
+            Some(p) => src.choice(
+                p,
+                "lattice.pinned",
+                &[("none", Pinned::None), ("boundary", Pinned::Boundary), ("all", Pinned::All)],
+            )?,
+            None => Pinned::Boundary,
+        },
+        block,
+        relax: raw.relax.as_ref().map_or(Ok(0), |r| src.count(r, "lattice.relax", 0, 1_000_000))?,
+        relax_each_frame: raw
+            .relax_each_frame
+            .as_ref()
+            .map_or(Ok(0), |r| src.count(r, "lattice.relax_each_frame", 0, 1_000_000))?,
+        motion: match &raw.motion {
+            Some(m) => src.choice(m, "lattice.motion", &[("none", Motion::None), ("bend", Motion::Bend)])?,
+            None => Motion::None,
+        },
+        motion_frames: raw
+            .motion_frames
+            .as_ref()
+            .map_or(Ok(50), |r| src.count(r, "lattice.motion_frames", 1, 1_000_000))?,
+    })
+}
