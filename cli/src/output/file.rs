@@ -23,10 +23,7 @@ impl AtomicFile {
     ///
     /// [`OutputError::Io`] naming `path`.
     pub fn create(path: &Path) -> Result<Self, OutputError> {
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
+        let dir = directory(path);
         let name = path.file_name().map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
         let file = builder(&format!(".{name}."), ".part").tempfile_in(dir).map_err(|e| OutputError::io(path, e))?;
         Ok(Self { path: path.to_owned(), out: BufWriter::with_capacity(1 << 16, file) })
@@ -95,11 +92,33 @@ pub fn resolved(path: &Path) -> Option<PathBuf> {
     if let Ok(p) = std::fs::canonicalize(path) {
         return Some(p);
     }
-    let dir = match path.parent() {
+    Some(std::fs::canonicalize(directory(path)).ok()?.join(path.file_name()?))
+}
+
+/// The directory `path` is in (`.` for a bare file name).
+fn directory(path: &Path) -> &Path {
+    match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
-    };
-    Some(std::fs::canonicalize(dir).ok()?.join(path.file_name()?))
+    }
+}
+
+/// Writes `path` through a drawing library that writes to a path of its own: `draw` writes a
+/// temporary file beside `path` (its name ends in `suffix`, which the library reads the format
+/// from), which is then renamed into place; on any error it is removed.
+///
+/// # Errors
+///
+/// [`OutputError::Io`], or [`OutputError::Plot`] with `draw`'s message.
+pub(crate) fn render(
+    path: &Path,
+    suffix: &str,
+    draw: impl FnOnce(&Path) -> Result<(), String>,
+) -> Result<PathBuf, OutputError> {
+    let tmp = builder(".motes-picture.", suffix).tempfile_in(directory(path)).map_err(|e| OutputError::io(path, e))?;
+    draw(tmp.path()).map_err(|message| OutputError::Plot { path: path.to_owned(), message })?;
+    tmp.persist(path).map_err(|e| OutputError::io(path, e.error))?;
+    Ok(path.to_owned())
 }
 
 #[cfg(test)]

@@ -63,14 +63,7 @@ impl GifRecorder {
             self.frames.push((index, time, self.shape.sample(positions)));
             self.latest = None;
         } else {
-            match &mut self.latest {
-                Some((i, t, p)) => {
-                    (*i, *t) = (index, time);
-                    p.clear();
-                    p.extend(self.shape.nodes.iter().map(|&n| positions[n]));
-                }
-                None => self.latest = Some((index, time, self.shape.sample(positions))),
-            }
+            self.shape.keep_latest(&mut self.latest, index, time, positions);
         }
     }
 
@@ -83,15 +76,7 @@ impl GifRecorder {
         if let Some(last) = self.latest.take() {
             self.frames.push(last);
         }
-        let dir = match self.path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let tmp =
-            super::file::builder(".motes-gif.", ".gif").tempfile_in(dir).map_err(|e| OutputError::io(&self.path, e))?;
-        self.encode(scenario, tmp.path()).map_err(|message| OutputError::Plot { path: self.path.clone(), message })?;
-        tmp.persist(&self.path).map_err(|e| OutputError::io(&self.path, e.error))?;
-        Ok(self.path)
+        super::file::render(&self.path, ".gif", |tmp| self.encode(scenario, tmp))
     }
 
     fn encode(&self, scenario: &Scenario, path: &Path) -> Result<(), String> {

@@ -244,7 +244,7 @@ impl Outputs {
 
     /// Whether an output shows energies (the step loop computes them only then).
     pub fn wants_energy(&self) -> bool {
-        self.plot.as_ref().is_some_and(plot::PlotRecorder::wants_energy)
+        self.plot.is_some()
     }
 
     /// The frames kept (empty unless the plan asked for them).

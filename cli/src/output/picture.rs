@@ -59,6 +59,20 @@ impl Shape {
         self.nodes.iter().map(|&i| positions.get(i).copied().unwrap_or_default()).collect()
     }
 
+    /// Keeps frame `index` as the latest one, reusing the buffer of the one it replaces.
+    pub fn keep_latest(
+        &self,
+        latest: &mut Option<(usize, f64, Vec<[f64; 3]>)>,
+        index: usize,
+        time: f64,
+        positions: &[[f64; 3]],
+    ) {
+        let (i, t, points) = latest.get_or_insert_with(|| (index, time, Vec::new()));
+        (*i, *t) = (index, time);
+        points.clear();
+        points.extend(self.nodes.iter().map(|&n| positions.get(n).copied().unwrap_or_default()));
+    }
+
     /// What a node's colour shows: its height `z` in 3D, its distance from where it started
     /// otherwise.
     pub fn value(&self, p: [f64; 3], start: [f64; 3]) -> f64 {

@@ -113,11 +113,6 @@ impl PlotRecorder {
         })
     }
 
-    /// Whether the plot shows energies (the step loop computes them only then).
-    pub fn wants_energy(&self) -> bool {
-        true
-    }
-
     /// Records a frame.
     pub fn frame(&mut self, index: usize, time: f64, positions: &[[f64; 3]], energy: Option<[f64; 2]>) {
         let chosen = &self.chosen;
@@ -126,14 +121,7 @@ impl PlotRecorder {
             if self.targets[..3].contains(&index) && self.snapshots.last().is_none_or(|s| s.0 != index) {
                 self.snapshots.push((index, time, self.shape.sample(positions)));
             }
-            match &mut self.latest {
-                Some((i, t, p)) => {
-                    (*i, *t) = (index, time);
-                    p.clear();
-                    p.extend(self.shape.nodes.iter().map(|&n| positions[n]));
-                }
-                None => self.latest = Some((index, time, self.shape.sample(positions))),
-            }
+            self.shape.keep_latest(&mut self.latest, index, time, positions);
         }
     }
 
@@ -148,16 +136,7 @@ impl PlotRecorder {
         {
             self.snapshots.push(last);
         }
-        let dir = match self.path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let tmp = super::file::builder(".motes-plot.", ".png")
-            .tempfile_in(dir)
-            .map_err(|e| OutputError::io(&self.path, e))?;
-        draw(scenario, &self, tmp.path()).map_err(|message| OutputError::Plot { path: self.path.clone(), message })?;
-        tmp.persist(&self.path).map_err(|e| OutputError::io(&self.path, e.error))?;
-        Ok(self.path)
+        super::file::render(&self.path, ".png", |tmp| draw(scenario, &self, tmp))
     }
 }
 
