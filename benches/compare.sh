@@ -3,13 +3,20 @@
 #
 #   benches/compare.sh [ROUNDS] [SIZES...]      e.g. benches/compare.sh 7 40 200 1000
 #
-# Builds lattice_{ref,soa,odeint}.cpp with g++ -O3 -march=native and motes'
-# examples/lattice_timing.rs with -C target-cpu=native; runs every program once per round, in
-# turn (so that machine noise hits all alike), for each size C (a (C+1) x (C+1) lattice);
-# checks that every program ends in the same state as lattice_soa.cpp to within f32 rounding
-# (checksum relative difference <= TOL, default 1e-5); prints the median ns per
-# particle-sub-step and its ratio to SoA. Steps per run: STEPS (default: 4000 at C <= 40,
-# scaled down as 1/particles above, at least 20). Exit 1 on a checksum mismatch.
+# Builds lattice_{ref,soa,odeint,springs}.cpp with g++ -O3 -march=native, and with -C
+# target-cpu=native motes' examples/lattice_timing.rs and the host tool; runs every program
+# once per round, in turn (so that machine noise hits all alike), for each size C (a (C+1) x
+# (C+1) lattice); checks that every program ends in the same state as lattice_soa.cpp to
+# within f32 rounding (checksum relative difference <= TOL, default 1e-5); prints the median
+# ns per particle-sub-step and its ratio to SoA. Steps per run: STEPS (default: 4000 at C <=
+# 40, scaled down as 1/particles above, at least 20). Exit 1 on a checksum mismatch.
+#
+# The host tool runs the C++ programs' lattice as scenarios written here: tool-grid a
+# `[lattice]` (the tool picks the lattice kernel), tool-list the same springs as a
+# `[[spring]]` list in lattice_springs.cpp's order (skipped above C = 400, where the list
+# passes the tool's 16 MiB input limit). Their time is the step loop's, as `motes run
+# --verbose` reports it; their checksum comes from the last frame of a CSV written in the
+# first round.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 bench="${MOTES_CPP_BENCH:-$here/../shared/bench}"
@@ -21,7 +28,7 @@ tol="${TOL:-1e-5}"
 out="$here/target/compare"
 mkdir -p "$out"
 
-for p in ref soa odeint; do
+for p in ref soa odeint springs; do
     src="$bench/lattice_$p.cpp"
     if [ "$p" = odeint ] && ! echo '#include <boost/numeric/odeint.hpp>' | g++ -x c++ -fsyntax-only - 2>/dev/null; then
         echo "skipping odeint: Boost.Odeint headers missing (apt-get install libboost-dev)" >&2
@@ -29,13 +36,15 @@ for p in ref soa odeint; do
     fi
     g++ -O3 -march=native -o "$out/cpp-$p" "$src"
 done
-(cd "$here" && RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR="$here/target/native" \
-    cargo build --quiet --release --features std --example lattice_timing)
+(cd "$here" && export RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR="$here/target/native" &&
+    cargo build --quiet --release --features std --example lattice_timing &&
+    cargo build --quiet --release -p motes-cli)
 motes="$here/target/native/release/examples/lattice_timing"
+tool="$here/target/native/release/motes"
 
 programs=()
-for p in ref soa odeint; do [ -x "$out/cpp-$p" ] && programs+=("cpp-$p"); done
-programs+=(motes-grid motes-list rust-naive)
+for p in ref soa odeint springs; do [ -x "$out/cpp-$p" ] && programs+=("cpp-$p"); done
+programs+=(motes-grid motes-list tool-grid tool-list rust-naive)
 # PROGRAMS="cpp-soa motes-grid" runs only those (cpp-soa, the reference, is always kept);
 # motes-f64 and motes-q16 (the grid in f64 and Q16.16) run only when named there.
 if [ -n "${PROGRAMS:-}" ]; then
@@ -43,15 +52,52 @@ if [ -n "${PROGRAMS:-}" ]; then
     programs=("${keep[@]}")
 fi
 
-run() { # program C steps -> "checksum ns_per_particle"
+# The C++ programs' lattice as a scenario: spacing 0.025, k = 1, b = 0.2 on the relative
+# velocity, m = 1, boundary pinned, the 3 x 3 centre block moved by 0.005 C in x and y (the
+# C++ in-plane pinch), Forward Euler, dt = 0.01; `list` gives its springs as a list.
+scenario() { # C steps grid|list -> file
+    local f="$out/seed-$3-$1.toml"
+    awk -v c="$1" -v steps="$2" -v kind="$3" 'BEGIN {
+        s = 0.005 * c
+        printf "[simulation]\nscalar = \"f32\"\ndimensions = 3\nintegrator = \"forward-euler\"\n"
+        printf "dt = 0.01\nsteps = %d\noutput_every = %d\n\n", steps, steps
+        printf "[lattice]\ncells = [%d, %d]\nspacing = 0.025\nstiffness = 1.0\ndamping = 0.2\n", c, c
+        printf "mass = 1.0\npinned = \"boundary\"\nblock = { size = 3, offset = [%.17g, %.17g, 0.0] }\n", s, s
+        if (kind != "list") exit
+        printf "springs = false\n\n"
+        r = c + 1
+        for (i = 0; i < r; i++) for (j = 0; j < r; j++) {
+            if (i + 1 < r) printf "[[spring]]\na = %d\nb = %d\nstiffness = 1.0\ndamping = 0.2\n", i * r + j, (i + 1) * r + j
+            if (j + 1 < r) printf "[[spring]]\na = %d\nb = %d\nstiffness = 1.0\ndamping = 0.2\n", i * r + j, i * r + j + 1
+        }
+    }' > "$f"
+    echo "$f"
+}
+
+tool_run() { # scenario [first] -> "checksum ns_per_particle" (checksum "-" unless first)
+    local ns sum=-
+    if [ "${2:-}" = first ]; then
+        ns=$("$tool" run "$1" --csv "$out/tool.csv" --verbose 2>&1 | awk '/ns per particle-sub-step/ {print $(NF - 5)}')
+        # the last frame's positions: columns frame, time, particle, x, y, z
+        sum=$(awk -F, 'NR > 1 {if ($1 != f) {f = $1; s = 0} s += $4 + 2 * $5 + 3 * $6} END {printf "%.6f", s}' "$out/tool.csv")
+        rm -f "$out/tool.csv"
+    else
+        ns=$("$tool" run "$1" --no-output --verbose 2>&1 | awk '/ns per particle-sub-step/ {print $(NF - 5)}')
+    fi
+    echo "$sum $ns"
+}
+
+run() { # program C steps round -> "checksum ns_per_particle"
     case "$1" in
-        cpp-*) "$out/$1" "$2" "$3" ;;
-        motes-grid) "$motes" grid "$2" "$3" ;;
-        motes-list) "$motes" list "$2" "$3" ;;
-        motes-f64) "$motes" grid-f64 "$2" "$3" ;;
-        motes-q16) "$motes" grid-q16 "$2" "$3" ;;
-        rust-naive) "$motes" naive "$2" "$3" ;;
-    esac | awk '{print $2, $6}'
+        cpp-*) "$out/$1" "$2" "$3" | awk '{print $2, $6}' ;;
+        motes-grid) "$motes" grid "$2" "$3" | awk '{print $2, $6}' ;;
+        motes-list) "$motes" list "$2" "$3" | awk '{print $2, $6}' ;;
+        motes-f64) "$motes" grid-f64 "$2" "$3" | awk '{print $2, $6}' ;;
+        motes-q16) "$motes" grid-q16 "$2" "$3" | awk '{print $2, $6}' ;;
+        rust-naive) "$motes" naive "$2" "$3" | awk '{print $2, $6}' ;;
+        tool-grid) tool_run "$grid_toml" "$([ "$4" = 1 ] && echo first)" ;;
+        tool-list) tool_run "$list_toml" "$([ "$4" = 1 ] && echo first)" ;;
+    esac
 }
 
 status=0
@@ -62,18 +108,29 @@ for c in "${sizes[@]}"; do
     [ "$steps" -gt 4000 ] && steps=4000
     [ "$steps" -lt 20 ] && steps=20
     declare -A times=() sums=()
-    for _ in $(seq "$rounds"); do
-        for p in "${programs[@]}"; do
-            read -r sum ns < <(run "$p" "$c" "$steps")
+    grid_toml=$(scenario "$c" "$steps" grid)
+    list_toml=
+    sized=("${programs[@]}")
+    if [[ " ${programs[*]} " == *" tool-list "* ]]; then
+        if [ "$c" -le 400 ]; then
+            list_toml=$(scenario "$c" "$steps" list)
+        else
+            echo "C = $c: tool-list skipped (its spring list is above the tool's 16 MiB input limit)" >&2
+            sized=(); for p in "${programs[@]}"; do [ "$p" != tool-list ] && sized+=("$p"); done
+        fi
+    fi
+    for round in $(seq "$rounds"); do
+        for p in "${sized[@]}"; do
+            read -r sum ns < <(run "$p" "$c" "$steps" "$round")
             times[$p]+="$ns "
-            sums[$p]="$sum"
+            [ "$sum" = - ] || sums[$p]="$sum"
         done
     done
     median() { tr ' ' '\n' | grep . | sort -g | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
     least() { tr ' ' '\n' | grep . | sort -g | head -n 1; }
     soa=$(echo "${times[cpp-soa]}" | median)
     soa_min=$(echo "${times[cpp-soa]}" | least)
-    for p in "${programs[@]}"; do
+    for p in "${sized[@]}"; do
         m=$(echo "${times[$p]}" | median)
         lo=$(echo "${times[$p]}" | least)
         # Q16.16 cannot hold dt = 0.01 (it steps 655 / 65536 = 0.0099945) and rounds each

@@ -274,6 +274,15 @@ fn run(input: &Input, loaded: &Loaded, plan: &Plan, quiet: bool, verbose: bool) 
     })?;
     if verbose {
         eprintln!("{}: kernel: {}", s.name, outcome.kernel);
+        let seconds = outcome.stepping.as_secs_f64();
+        let per = outcome.steps as f64 * outcome.particles as f64;
+        if per > 0.0 {
+            eprintln!(
+                "{}: the steps took {seconds:.3} s, {:.2} ns per particle-sub-step (frames included)",
+                s.name,
+                seconds * 1e9 / per
+            );
+        }
     }
     let recorded = outcome.outputs.recorded;
     let written = outcome

@@ -2,6 +2,7 @@
 //! motion, per-frame relaxation, recording into the outputs, interruption and progress.
 
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use motes::{DynSystem, Force, Integrator, Scalar, StepError};
 
@@ -65,6 +66,11 @@ pub struct Outcome {
     pub end: End,
     /// The kernel the forces ran on (what `--verbose` prints).
     pub kernel: &'static str,
+    /// Wall time of the step loop: from after frame 0 to the end, the frames it recorded
+    /// included.
+    pub stepping: Duration,
+    /// Particles in the system.
+    pub particles: usize,
     /// The outputs, holding every frame recorded.
     pub outputs: Outputs,
 }
@@ -280,6 +286,8 @@ impl<S: Scalar, const D: usize> Stepper<'_, '_, S, D> {
         let mut end = record(&mut outputs, &sys, 0, 0.0)?;
         let mut frame = 0;
         let mut done = 0;
+        sys.reserve::<I>();
+        let start = Instant::now();
         while end.is_none() && done < scenario.steps {
             if control.interrupt.load(Ordering::Relaxed) {
                 end = Some(End::Interrupted);
@@ -300,6 +308,7 @@ impl<S: Scalar, const D: usize> Stepper<'_, '_, S, D> {
                 (control.events)(Event::Stepping(done));
             }
         }
-        Ok(Outcome { steps: done, end: end.unwrap_or(End::Completed), kernel, outputs })
+        let stepping = start.elapsed();
+        Ok(Outcome { steps: done, end: end.unwrap_or(End::Completed), kernel, stepping, particles: sys.len(), outputs })
     }
 }

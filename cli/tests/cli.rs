@@ -547,7 +547,7 @@ fn the_bend_ends_on_a_half_cylinder() {
 }
 
 /// A plain lattice runs on the lattice's kernel, anything else on the spring list; `--verbose`
-/// says which.
+/// says which, and the step loop's time per particle-sub-step.
 #[test]
 fn verbose_names_the_kernel() {
     let pinch = scenario("lattice-mesh-elasticity-test2");
@@ -560,7 +560,13 @@ fn verbose_names_the_kernel() {
         assert!(out.status.success());
         String::from_utf8(out.stderr).unwrap()
     };
-    assert!(run(&pinch).contains("kernel: lattice (GridSprings"), "{}", run(&pinch));
+    let said = run(&pinch);
+    assert!(said.contains("kernel: lattice (GridSprings"), "{said}");
+    // "...: the steps took T s, X ns per particle-sub-step (frames included)"
+    let line = said.lines().find(|l| l.contains("ns per particle-sub-step")).expect(&said);
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let ns: f64 = words[words.iter().position(|&w| w == "ns").unwrap() - 1].parse().unwrap();
+    assert!(ns > 0.0 && ns.is_finite(), "{line}");
     let dir = tempfile::tempdir().unwrap();
     let osc = write(dir.path(), "osc.toml", OSC);
     assert!(run(&osc).contains("kernel: spring list"));

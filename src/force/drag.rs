@@ -7,6 +7,10 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 
 /// Linear drag `f = -c v` on every particle (it does not move pinned ones). No potential energy.
 ///
+/// A zero coefficient adds nothing and takes no pass over the particles. (Subtracting `0 v`
+/// would change a float force only by turning a `-0` component into `+0`; no built-in force
+/// gives `-0`.)
+///
 /// # Examples
 ///
 /// ```
@@ -54,6 +58,9 @@ impl<S: Scalar> Drag<S> {
 impl<S: Scalar, const D: usize> Force<S, D> for Drag<S> {
     #[inline]
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+        if self.coefficient == S::ZERO {
+            return Ok(());
+        }
         crate::kernel::drag_accumulate(self.coefficient, state, force)
     }
 

@@ -7,6 +7,10 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 
 /// Uniform gravity: `f = m g` on every free particle, potential energy `-m g . x`.
 ///
+/// A zero gravity (every component zero, as [`zero`](Self::zero) makes) adds nothing and takes
+/// no pass over the particles: the forces are left as they are. (Adding `m 0` would change a
+/// float force only by turning a `-0` component into `+0`; no built-in force gives `-0`.)
+///
 /// # Examples
 ///
 /// ```
@@ -55,11 +59,20 @@ impl<S: Scalar, const D: usize> Gravity<S, D> {
     pub const fn acceleration(&self) -> [S; D] {
         self.acceleration
     }
+
+    /// Every component of `g` is zero: the force adds nothing, and takes no pass over the
+    /// particles.
+    fn is_zero(&self) -> bool {
+        self.acceleration.iter().all(|&c| c == S::ZERO)
+    }
 }
 
 impl<S: Scalar, const D: usize> Force<S, D> for Gravity<S, D> {
     #[inline]
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+        if self.is_zero() {
+            return Ok(());
+        }
         crate::kernel::gravity_accumulate(self.acceleration, state, force)
     }
 
