@@ -10,7 +10,7 @@ use crate::build::{self, InScalar, config, library, vector};
 use crate::integrators::{self, Task};
 use crate::lattice::Lattice;
 use crate::output::{FrameRef, OutputError, Outputs, Plan};
-use crate::scenario::{ScalarKind, Scenario, ScenarioError};
+use crate::scenario::{Motion, ScalarKind, Scenario, ScenarioError};
 
 /// Why the library stopped a run: exit code 3.
 #[derive(Clone, Debug, PartialEq)]
@@ -234,7 +234,9 @@ impl<S: Scalar, const D: usize> Stepper<'_, '_, S, D> {
         let no_hold = vec![false; sys.len()];
         // Prescribed motion puts the pinned nodes where frame `f` says, before the steps to f + 1.
         let prescribe = |sys: &mut DynSystem<S, F, D>, frame: usize| -> Result<(), ScenarioError> {
-            if let (Some(l), Some(spec)) = (&lattice, spec) {
+            if let (Some(l), Some(spec)) = (&lattice, spec)
+                && spec.motion != Motion::None
+            {
                 for id in 0..l.particles.len() {
                     if sys.is_pinned(id)
                         && let Some(p) = l.bent(spec, id, frame)

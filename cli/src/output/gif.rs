@@ -83,13 +83,14 @@ impl GifRecorder {
         let Some(start) = self.frames.first().map(|f| &f.2) else { return Ok(()) };
         let view = View::of(&self.shape, self.frames.iter().map(|f| &f.2[..]), start);
         let text = super::plot::font();
-        let root = BitMapBackend::gif(path, SIZE, DELAY_MS).map_err(|e| e.to_string())?.into_drawing_area();
+        let root =
+            BitMapBackend::gif(path, SIZE, DELAY_MS).map_err(|e| picture::backend_in_words(&e))?.into_drawing_area();
         for (index, time, points) in &self.frames {
-            root.fill(&WHITE).map_err(|e| e.to_string())?;
+            root.fill(&WHITE).map_err(|e| picture::in_words(&e))?;
             let title =
                 format!("{}  frame {index}  t = {} s", scenario.name, super::plot::number(*time, time.abs().max(1e-3)));
             picture::draw(&root, &self.shape, points, start, &view, text.then_some(title.as_str()))?;
-            root.present().map_err(|e| e.to_string())?;
+            root.present().map_err(|e| picture::in_words(&e))?;
         }
         Ok(())
     }

@@ -4,6 +4,8 @@
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters_backend::DrawingErrorKind;
+use plotters_bitmap::BitMapBackendError;
 
 use crate::lattice::Lattice;
 
@@ -153,7 +155,7 @@ pub fn viridis(t: f64) -> RGBColor {
 /// # Errors
 ///
 /// The plotting library's error, as text.
-pub fn draw<DB: DrawingBackend>(
+pub fn draw<DB: DrawingBackend<ErrorType: 'static>>(
     area: &DrawingArea<DB, Shift>,
     shape: &Shape,
     points: &[[f64; 3]],
@@ -162,7 +164,7 @@ pub fn draw<DB: DrawingBackend>(
     title: Option<&str>,
 ) -> Result<(), String> {
     let area = match title {
-        Some(t) => area.titled(t, ("sans-serif", 18)).map_err(|e| e.to_string())?,
+        Some(t) => area.titled(t, ("sans-serif", 18)).map_err(|e| in_words(&e))?,
         None => area.clone(),
     };
     let (w, h) = area.dim_in_pixel();
@@ -184,7 +186,7 @@ pub fn draw<DB: DrawingBackend>(
     if shape.edges.is_empty() {
         for (i, p) in points.iter().enumerate() {
             let c = colour(*p, *start.get(i).unwrap_or(&zero));
-            area.draw(&Circle::new(pixel(*p), 3, c.filled())).map_err(|e| e.to_string())?;
+            area.draw(&Circle::new(pixel(*p), 3, c.filled())).map_err(|e| in_words(&e))?;
         }
         return Ok(());
     }
@@ -194,7 +196,7 @@ pub fn draw<DB: DrawingBackend>(
         let mid = [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0, (p[2] + q[2]) / 2.0];
         let smid = [(sa[0] + sb[0]) / 2.0, (sa[1] + sb[1]) / 2.0, (sa[2] + sb[2]) / 2.0];
         let style = colour(mid, smid).stroke_width(1);
-        area.draw(&PathElement::new(vec![pixel(p), pixel(q)], style)).map_err(|e| e.to_string())?;
+        area.draw(&PathElement::new(vec![pixel(p), pixel(q)], style)).map_err(|e| in_words(&e))?;
     }
     Ok(())
 }
@@ -204,7 +206,7 @@ pub fn draw<DB: DrawingBackend>(
 /// # Errors
 ///
 /// The plotting library's error, as text.
-pub fn colour_bar<DB: DrawingBackend>(
+pub fn colour_bar<DB: DrawingBackend<ErrorType: 'static>>(
     area: &DrawingArea<DB, Shift>,
     shape: &Shape,
     view: &View,
@@ -214,16 +216,40 @@ pub fn colour_bar<DB: DrawingBackend>(
     let (x0, x1) = (w as i32 / 4, 3 * w as i32 / 4);
     for x in x0..x1 {
         let c = viridis(f64::from(x - x0) / f64::from(x1 - x0));
-        area.draw(&Rectangle::new([(x, 6), (x + 1, 20)], c.filled())).map_err(|e| e.to_string())?;
+        area.draw(&Rectangle::new([(x, 6), (x + 1, 20)], c.filled())).map_err(|e| in_words(&e))?;
     }
     if text {
         let style = ("sans-serif", 15).into_font().color(&BLACK);
         let (lo, hi) = view.values;
-        area.draw_text(&super::plot::number(lo, hi - lo), &style, (x0 - 70, 5)).map_err(|e| e.to_string())?;
-        area.draw_text(&super::plot::number(hi, hi - lo), &style, (x1 + 8, 5)).map_err(|e| e.to_string())?;
-        area.draw_text(shape.value_name(), &style, ((x0 + x1) / 2 - 40, 24)).map_err(|e| e.to_string())?;
+        area.draw_text(&super::plot::number(lo, hi - lo), &style, (x0 - 70, 5)).map_err(|e| in_words(&e))?;
+        area.draw_text(&super::plot::number(hi, hi - lo), &style, (x1 + 8, 5)).map_err(|e| in_words(&e))?;
+        area.draw_text(shape.value_name(), &style, ((x0 + x1) / 2 - 40, 24)).map_err(|e| in_words(&e))?;
     }
     Ok(())
+}
+
+/// A plotting error in words: what failed, with the system's message for an I/O error (the
+/// plotting library's own text for its image backend is a `Debug` dump).
+pub fn in_words<E: std::error::Error + Send + Sync + 'static>(e: &DrawingAreaErrorKind<E>) -> String {
+    match e {
+        DrawingAreaErrorKind::BackendError(DrawingErrorKind::DrawingError(e)) => backend_in_words(e),
+        DrawingAreaErrorKind::BackendError(DrawingErrorKind::FontError(e)) => {
+            format!("the labels' font could not be used ({e})")
+        }
+        DrawingAreaErrorKind::SharingError => "the image was drawn from two places at once".to_owned(),
+        DrawingAreaErrorKind::LayoutError => "the picture's panels do not fit the image".to_owned(),
+    }
+}
+
+/// An image backend's error in words ([`in_words`]).
+pub fn backend_in_words(e: &(dyn std::error::Error + 'static)) -> String {
+    match e.downcast_ref::<BitMapBackendError>() {
+        Some(BitMapBackendError::IOError(e)) => format!("writing the image failed: {e}"),
+        Some(BitMapBackendError::ImageError(e)) => format!("encoding the PNG failed: {e}"),
+        Some(BitMapBackendError::GifEncodingError(e)) => format!("encoding the GIF failed: {e}"),
+        Some(BitMapBackendError::InvalidBuffer) => "the image buffer does not match the image's size".to_owned(),
+        None => e.to_string(),
+    }
 }
 
 #[cfg(test)]
@@ -278,5 +304,21 @@ mod tests {
         assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
         assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
         assert_eq!(viridis(f64::NAN), RGBColor(68, 1, 84));
+    }
+
+    /// The plotting library's errors read as sentences, the system's message kept.
+    #[test]
+    fn plot_errors_in_words() {
+        let full = std::io::Error::from_raw_os_error(28);
+        let system = full.to_string();
+        let e: DrawingAreaErrorKind<BitMapBackendError> =
+            DrawingAreaErrorKind::BackendError(DrawingErrorKind::DrawingError(BitMapBackendError::IOError(full)));
+        assert_eq!(in_words(&e), format!("writing the image failed: {system}"));
+        let e: DrawingAreaErrorKind<BitMapBackendError> =
+            DrawingAreaErrorKind::BackendError(DrawingErrorKind::DrawingError(BitMapBackendError::InvalidBuffer));
+        assert_eq!(in_words(&e), "the image buffer does not match the image's size");
+        let e: DrawingAreaErrorKind<BitMapBackendError> = DrawingAreaErrorKind::LayoutError;
+        assert_eq!(in_words(&e), "the picture's panels do not fit the image");
+        assert!(!in_words(&e).contains("Error"));
     }
 }

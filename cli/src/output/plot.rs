@@ -209,7 +209,7 @@ const COLOURS: [RGBColor; 8] = [
 ];
 
 /// Draws `lines` on a chart in `area`, the legend to the right of the data.
-fn chart<DB: DrawingBackend>(
+fn chart<DB: DrawingBackend<ErrorType: 'static>>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
     y_name: &str,
@@ -242,7 +242,7 @@ fn chart<DB: DrawingBackend>(
     if text {
         builder.caption(title, ("sans-serif", 20));
     }
-    let mut chart = builder.build_cartesian_2d(t0..t1, y0..y1).map_err(|e| e.to_string())?;
+    let mut chart = builder.build_cartesian_2d(t0..t1, y0..y1).map_err(|e| picture::in_words(&e))?;
     let mut mesh = chart.configure_mesh();
     let (tr, yr) = (t1 - t0, y1 - y0);
     let x_label = move |v: &f64| number(*v, tr);
@@ -252,11 +252,11 @@ fn chart<DB: DrawingBackend>(
     } else {
         mesh.disable_x_axis().disable_y_axis();
     }
-    mesh.light_line_style(WHITE.mix(0.0)).draw().map_err(|e| e.to_string())?;
+    mesh.light_line_style(WHITE.mix(0.0)).draw().map_err(|e| picture::in_words(&e))?;
     for (_, colour, width, pts) in lines {
         chart
             .draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(*width)))
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| picture::in_words(&e))?;
     }
     if text {
         let style = ("sans-serif", 15).into_font().color(&BLACK);
@@ -264,8 +264,8 @@ fn chart<DB: DrawingBackend>(
             let y = 40 + 22 * i as i32;
             legend
                 .draw(&PathElement::new(vec![(8, y + 8), (34, y + 8)], colour.stroke_width(*width + 1)))
-                .map_err(|e| e.to_string())?;
-            legend.draw_text(label, &style, (40, y)).map_err(|e| e.to_string())?;
+                .map_err(|e| picture::in_words(&e))?;
+            legend.draw_text(label, &style, (40, y)).map_err(|e| picture::in_words(&e))?;
         }
     }
     Ok(())
@@ -289,12 +289,12 @@ fn energy_lines(samples: &[Sample]) -> Vec<Line> {
 /// Draws the figure into the PNG at `path`.
 fn draw(scenario: &Scenario, rec: &PlotRecorder, path: &Path) -> Result<(), String> {
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    root.fill(&WHITE).map_err(|e| picture::in_words(&e))?;
     let text = font();
     let root = if text {
         let title =
             format!("{}: {}, {}, dt = {} s", scenario.name, scenario.integrator, scenario.scalar.name(), scenario.dt);
-        root.titled(&title, ("sans-serif", 26)).map_err(|e| e.to_string())?
+        root.titled(&title, ("sans-serif", 26)).map_err(|e| picture::in_words(&e))?
     } else {
         root
     };
@@ -338,7 +338,7 @@ fn draw(scenario: &Scenario, rec: &PlotRecorder, path: &Path) -> Result<(), Stri
     if !energies.is_empty() {
         chart(&bottom, "energy", "energy (J)", &energies, text)?;
     }
-    root.present().map_err(|e| e.to_string())
+    root.present().map_err(|e| picture::in_words(&e))
 }
 
 #[cfg(test)]
