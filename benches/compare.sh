@@ -15,8 +15,8 @@
 # `[lattice]` (the tool picks the lattice kernel), tool-list the same springs as a
 # `[[spring]]` list in lattice_springs.cpp's order (skipped above C = 400, where the list
 # passes the tool's 16 MiB input limit). Their time is the step loop's, as `motes run
-# --verbose` reports it; their checksum comes from the last frame of a CSV written in the
-# first round.
+# --no-output --verbose` reports it; their checksum comes from the last frame of a CSV
+# written by one more run in the first round.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 bench="${MOTES_CPP_BENCH:-$here/../shared/bench}"
@@ -52,38 +52,22 @@ if [ -n "${PROGRAMS:-}" ]; then
     programs=("${keep[@]}")
 fi
 
-# The C++ programs' lattice as a scenario: spacing 0.025, k = 1, b = 0.2 on the relative
-# velocity, m = 1, boundary pinned, the 3 x 3 centre block moved by 0.005 C in x and y (the
-# C++ in-plane pinch), Forward Euler, dt = 0.01; `list` gives its springs as a list.
 scenario() { # C steps grid|list -> file
     local f="$out/seed-$3-$1.toml"
-    awk -v c="$1" -v steps="$2" -v kind="$3" 'BEGIN {
-        s = 0.005 * c
-        printf "[simulation]\nscalar = \"f32\"\ndimensions = 3\nintegrator = \"forward-euler\"\n"
-        printf "dt = 0.01\nsteps = %d\noutput_every = %d\n\n", steps, steps
-        printf "[lattice]\ncells = [%d, %d]\nspacing = 0.025\nstiffness = 1.0\ndamping = 0.2\n", c, c
-        printf "mass = 1.0\npinned = \"boundary\"\nblock = { size = 3, offset = [%.17g, %.17g, 0.0] }\n", s, s
-        if (kind != "list") exit
-        printf "springs = false\n\n"
-        r = c + 1
-        for (i = 0; i < r; i++) for (j = 0; j < r; j++) {
-            if (i + 1 < r) printf "[[spring]]\na = %d\nb = %d\nstiffness = 1.0\ndamping = 0.2\n", i * r + j, (i + 1) * r + j
-            if (j + 1 < r) printf "[[spring]]\na = %d\nb = %d\nstiffness = 1.0\ndamping = 0.2\n", i * r + j, i * r + j + 1
-        }
-    }' > "$f"
+    "$here/benches/seed_scenario.sh" "$@" > "$f"
     echo "$f"
 }
 
 tool_run() { # scenario [first] -> "checksum ns_per_particle" (checksum "-" unless first)
     local ns sum=-
     if [ "${2:-}" = first ]; then
-        ns=$("$tool" run "$1" --csv "$out/tool.csv" --verbose 2>&1 | awk '/ns per particle-sub-step/ {print $(NF - 5)}')
-        # the last frame's positions: columns frame, time, particle, x, y, z
+        # the checksum from a run of its own (writing the CSV is not timed): the last frame's
+        # positions, columns frame, time, particle, x, y, z
+        "$tool" run "$1" --csv "$out/tool.csv" --quiet
         sum=$(awk -F, 'NR > 1 {if ($1 != f) {f = $1; s = 0} s += $4 + 2 * $5 + 3 * $6} END {printf "%.6f", s}' "$out/tool.csv")
         rm -f "$out/tool.csv"
-    else
-        ns=$("$tool" run "$1" --no-output --verbose 2>&1 | awk '/ns per particle-sub-step/ {print $(NF - 5)}')
     fi
+    ns=$("$tool" run "$1" --no-output --verbose 2>&1 | awk '/ns per particle-sub-step/ {print $(NF - 5)}')
     echo "$sum $ns"
 }
 
