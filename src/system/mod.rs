@@ -136,13 +136,7 @@ impl<S: Scalar, F: Force<S, D>, const D: usize, B: Storage<S, D>> SystemInner<S,
     /// [`ConfigError::ParticleOutOfRange`] or [`ConfigError::InvalidParameter`] for a
     /// non-finite coordinate; nothing changes then.
     pub fn set_position(&mut self, i: usize, position: [S; D]) -> Result<(), ConfigError> {
-        let len = self.len();
-        let velocity = self.velocity(i).ok_or(ConfigError::ParticleOutOfRange { particle: i, len })?;
-        check_state(&position, &velocity).map_err(|e| at_index(e, i))?;
-        if let Some(p) = self.storage.position_velocity_mut().0.get_mut(i) {
-            *p = position;
-        }
-        Ok(())
+        self.set_state(i, Some(position), None)
     }
 
     /// Sets the velocity of particle `i`.
@@ -151,13 +145,25 @@ impl<S: Scalar, F: Force<S, D>, const D: usize, B: Storage<S, D>> SystemInner<S,
     ///
     /// As [`set_position`](Self::set_position).
     pub fn set_velocity(&mut self, i: usize, velocity: [S; D]) -> Result<(), ConfigError> {
-        let len = self.len();
-        let position = self.position(i).ok_or(ConfigError::ParticleOutOfRange { particle: i, len })?;
-        check_state(&position, &velocity).map_err(|e| at_index(e, i))?;
-        if let Some(v) = self.storage.position_velocity_mut().1.get_mut(i) {
-            *v = velocity;
+        self.set_state(i, None, Some(velocity))
+    }
+
+    /// Sets particle `i`'s position, velocity or both, after checking the pair they make with
+    /// what is kept; on error nothing changes.
+    fn set_state(&mut self, i: usize, position: Option<[S; D]>, velocity: Option<[S; D]>) -> Result<(), ConfigError> {
+        let missing = ConfigError::ParticleOutOfRange { particle: i, len: self.len() };
+        let (Some(x), Some(v)) = (position.or(self.position(i)), velocity.or(self.velocity(i))) else {
+            return Err(missing);
+        };
+        check_state(&x, &v).map_err(|e| at_index(e, i))?;
+        let (positions, velocities) = self.storage.position_velocity_mut();
+        match (positions.get_mut(i), velocities.get_mut(i)) {
+            (Some(p), Some(q)) => {
+                (*p, *q) = (x, v);
+                Ok(())
+            }
+            _ => Err(missing),
         }
-        Ok(())
     }
 
     /// The forces.
