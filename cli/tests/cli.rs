@@ -727,6 +727,27 @@ fn a_closed_pipe_ends_quietly() {
     }
 }
 
+/// A write error during the run (the CSV on standard output, a full device) exits 4 with the
+/// system's message and removes the other outputs' incomplete files.
+#[test]
+#[cfg(target_os = "linux")]
+fn a_write_error_mid_run_exits_4_and_removes_incomplete_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let out = std::process::Command::new(assert_cmd::cargo::cargo_bin("motes"))
+        .args(["run", "--quiet", "--csv", "-", "--usd"])
+        .arg(dir.path().join("pinch.usda"))
+        .arg(scenario("lattice-mesh-elasticity-test2"))
+        .stdout(full)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(out.status.code(), Some(4), "{stderr}");
+    assert!(stderr.contains("No space left on device") && stderr.contains("incomplete outputs removed"), "{stderr}");
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
 /// Ctrl-C finishes the outputs at the last complete frame, says so and exits 130.
 #[cfg(unix)]
 #[test]
