@@ -480,22 +480,6 @@ pub trait Element<S: Scalar, const D: usize> {
     ///
     /// As [`Force::accumulate`].
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError>;
-    /// Adds the force of every element of `list`, in order: what the list's
-    /// [`Force::accumulate`] does. The default calls [`accumulate`](Self::accumulate) on each
-    /// element; an element type may provide a faster loop, which must give the same values,
-    /// errors and partial writes, bit for bit ([`Spring`] does: one range check per index
-    /// instead of six).
-    ///
-    /// # Errors
-    ///
-    /// As [`Force::accumulate`].
-    #[inline]
-    fn accumulate_list(list: &[Self], state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError>
-    where
-        Self: Sized,
-    {
-        list.iter().try_for_each(|e| e.accumulate(state, force))
-    }
     /// The element's potential energy.
     ///
     /// # Errors
@@ -523,7 +507,7 @@ impl<S: Scalar, const D: usize, T: Element<S, D>> Force<S, D> for [T] {
         self.iter().try_for_each(|e| e.validate(particles))
     }
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-        T::accumulate_list(self, state, force)
+        self.iter().try_for_each(|e| e.accumulate(state, force))
     }
     fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
         self.iter().try_fold(S::ZERO, |acc, e| {

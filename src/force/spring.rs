@@ -231,32 +231,6 @@ impl<S: Scalar, const D: usize> Element<S, D> for Spring<S> {
         Ok(())
     }
 
-    /// The list's loop: the state and the buffer cut to one length `n`, each spring's two
-    /// indices compared with `n` once (the compiler then drops the six range checks of
-    /// [`accumulate`](Element::accumulate)); a spring that fails the comparison runs through
-    /// `accumulate` itself, which gives its exact error and partial write.
-    #[inline]
-    fn accumulate_list(list: &[Self], state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-        let n = force.len().min(state.position.len()).min(state.velocity.len());
-        let (x, v) = (state.position.get(..n).unwrap_or_default(), state.velocity.get(..n).unwrap_or_default());
-        for spring in list {
-            let (a, b) = (spring.a, spring.b);
-            if a >= n || b >= n {
-                return spring.accumulate(state, force);
-            }
-            let e = overflow(a);
-            let d = sub(read(x, a)?, read(x, b)?).ok_or(e)?;
-            let u = sub(read(v, a)?, read(v, b)?).ok_or(e)?;
-            let pull = spring.pull(d, u).ok_or(e)?;
-            let near = force.get_mut(..n).unwrap_or_default();
-            let sa = slot(near, a)?;
-            *sa = sub(*sa, pull).ok_or(e)?;
-            let sb = slot(near, b)?;
-            *sb = add(*sb, pull).ok_or(overflow(b))?;
-        }
-        Ok(())
-    }
-
     fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
         let e = overflow(self.a);
         let d = sub(read(state.position, self.a)?, read(state.position, self.b)?).ok_or(e)?;

@@ -2,7 +2,7 @@
 
 use crate::common::{s, to_f64};
 use fixed::types::{I8F24, I16F16};
-use motes::{AnchorSpring, Drag, Force, ForwardEuler, Gravity, Particle, Scalar, Spring, State, StepError, System};
+use motes::{AnchorSpring, Drag, Force, ForwardEuler, Gravity, Particle, Scalar, Spring, State, System};
 
 /// Evaluates `force` at a two-particle 2D state, in `S`, returning f64 forces.
 fn eval2<S: Scalar, F: Force<S, 2>>(force: &F, x: [[f64; 2]; 2], v: [[f64; 2]; 2], m: [f64; 2]) -> [[f64; 2]; 2] {
@@ -165,89 +165,6 @@ fn energy_split_by_force() {
     let d = sys.diagnostics().unwrap();
     assert_eq!((d.kinetic, d.potential, d.total, d.momentum), (0.5, 104.0, 104.5, [1.0, 0.0]));
 }
-
-/// A small deterministic generator (64-bit LCG, top bits), for reproducible random cases.
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-        self.0 >> 33
-    }
-    /// Uniform in `[-1, 1)`.
-    fn unit(&mut self) -> f64 {
-        (self.next() % 2_000_000) as f64 / 1_000_000.0 - 1.0
-    }
-}
-
-/// A spring list's loop (`Element::accumulate_list`, what `Force::accumulate` of a list runs)
-/// gives, bit for bit, what accumulating its springs one by one gives: the same forces, the
-/// same error, the same partial writes. Random springs (rest length, damping and axial damping
-/// each zero half the time) on random 3D states at scale `scale` (in fixed point large enough
-/// for some springs to overflow), buffers that start non-zero, some springs out of range and
-/// buffers of different lengths.
-fn spring_list_loop_matches_springs_one_by_one<S: Scalar + core::fmt::Debug>(scale: f64) {
-    use motes::Element;
-    let mut rng = Lcg(0x5eed);
-    let (mut overflows, mut out_of_range, mut successes) = (0, 0, 0);
-    for case in 0..400 {
-        let n = 2 + (rng.next() % 12) as usize;
-        let value = |rng: &mut Lcg, zero_half: bool| {
-            if zero_half && rng.next().is_multiple_of(2) { 0.0 } else { rng.unit().abs() * 2.0 }
-        };
-        let mut springs = Vec::new();
-        for _ in 0..1 + rng.next() % 20 {
-            // now and then an index past the state (validation would reject it; the loop must not panic)
-            let reach = if case % 7 == 0 { n + 2 } else { n };
-            let (a, b) = ((rng.next() as usize) % reach, (rng.next() as usize) % reach);
-            if a == b {
-                continue;
-            }
-            let spring = Spring::new(a, b, s::<S>(value(&mut rng, false)))
-                .unwrap()
-                .with_rest_length(s(value(&mut rng, true)))
-                .unwrap()
-                .with_damping(s(value(&mut rng, true)))
-                .unwrap()
-                .with_axial_damping(s(value(&mut rng, true)))
-                .unwrap();
-            springs.push(spring);
-        }
-        let vectors = |rng: &mut Lcg, len: usize| -> Vec<[S; 3]> {
-            (0..len).map(|_| [(); 3].map(|()| s(rng.unit() * scale))).collect()
-        };
-        // now and then a buffer shorter than the state, or a state shorter than the buffer
-        let (nx, nf) = match case % 5 {
-            0 => (n, n - 1),
-            1 => (n - 1, n),
-            _ => (n, n),
-        };
-        let (x, v) = (vectors(&mut rng, nx), vectors(&mut rng, nx));
-        let m = vec![S::ONE; nx];
-        let start = vectors(&mut rng, nf);
-        let state = State { position: &x, velocity: &v, mass: &m };
-        let (mut listed, mut single) = (start.clone(), start);
-        let by_list = springs[..].accumulate(&state, &mut listed);
-        let one_by_one = springs.iter().try_for_each(|e| e.accumulate(&state, &mut single));
-        assert_eq!(by_list, one_by_one, "{} case {case}", S::NAME);
-        let bits = |f: &[[S; 3]]| f.iter().map(|p| p.map(|c| c.to_f64().to_bits())).collect::<Vec<_>>();
-        assert_eq!(bits(&listed), bits(&single), "{} case {case}", S::NAME);
-        match by_list {
-            Ok(()) => successes += 1,
-            Err(StepError::Overflow { .. }) => overflows += 1,
-            Err(_) => out_of_range += 1,
-        }
-    }
-    // every kind of outcome was compared (overflow only in fixed point)
-    let counts = format!("{}: {overflows} overflows, {out_of_range} out of range, {successes} successes", S::NAME);
-    assert!(successes > 100 && out_of_range > 20 && (overflows > 20) == S::IS_FIXED, "{counts}");
-}
-per_scalar!(spring_list_loop_matches_springs_one_by_one {
-    f64: f64 => 10.0,
-    f32: f32 => 10.0,
-    q16_16: I16F16 => 100.0,
-    q8_24: I8F24 => 5.0,
-});
 
 /// A zero gravity and a zero drag add nothing: the forces keep their bits (a `-0` component
 /// stays `-0`; the sum `-0 + m 0` would be `+0`), and a non-zero one adds `m g` and `-c v`.
