@@ -58,9 +58,9 @@ scenario() { # C steps grid|list -> file
     echo "$f"
 }
 
-tool_run() { # scenario [first] -> "checksum ns_per_particle" (checksum "-" unless first)
+tool_run() { # scenario round -> a line as the C++ programs print it (checksum "-" after round 1)
     local ns sum=-
-    if [ "${2:-}" = first ]; then
+    if [ "$2" = 1 ]; then
         # the checksum from a run of its own (writing the CSV is not timed): the last frame's
         # positions, columns frame, time, particle, x, y, z
         "$tool" run "$1" --csv "$out/tool.csv" --quiet
@@ -68,20 +68,20 @@ tool_run() { # scenario [first] -> "checksum ns_per_particle" (checksum "-" unle
         rm -f "$out/tool.csv"
     fi
     ns=$("$tool" run "$1" --no-output --verbose 2>&1 | awk '/ns per particle-sub-step/ {print $(NF - 5)}')
-    echo "$sum $ns"
+    echo "checksum $sum ns_per_substep - ns_per_particle_substep $ns"
 }
 
 run() { # program C steps round -> "checksum ns_per_particle"
     case "$1" in
-        cpp-*) "$out/$1" "$2" "$3" | awk '{print $2, $6}' ;;
-        motes-grid) "$motes" grid "$2" "$3" | awk '{print $2, $6}' ;;
-        motes-list) "$motes" list "$2" "$3" | awk '{print $2, $6}' ;;
-        motes-f64) "$motes" grid-f64 "$2" "$3" | awk '{print $2, $6}' ;;
-        motes-q16) "$motes" grid-q16 "$2" "$3" | awk '{print $2, $6}' ;;
-        rust-naive) "$motes" naive "$2" "$3" | awk '{print $2, $6}' ;;
-        tool-grid) tool_run "$grid_toml" "$([ "$4" = 1 ] && echo first)" ;;
-        tool-list) tool_run "$list_toml" "$([ "$4" = 1 ] && echo first)" ;;
-    esac
+        cpp-*) "$out/$1" "$2" "$3" ;;
+        motes-grid) "$motes" grid "$2" "$3" ;;
+        motes-list) "$motes" list "$2" "$3" ;;
+        motes-f64) "$motes" grid-f64 "$2" "$3" ;;
+        motes-q16) "$motes" grid-q16 "$2" "$3" ;;
+        rust-naive) "$motes" naive "$2" "$3" ;;
+        tool-grid) tool_run "$grid_toml" "$4" ;;
+        tool-list) tool_run "$list_toml" "$4" ;;
+    esac | awk '{print $2, $6}'
 }
 
 status=0

@@ -7,7 +7,7 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 
 /// Linear drag `f = -c v` on every particle (it does not move pinned ones). No potential energy.
 ///
-/// A zero coefficient adds nothing and takes no pass over the particles. (Subtracting `0 v`
+/// Accumulated, a zero coefficient adds nothing and takes no pass over the particles. (Subtracting `0 v`
 /// would change a float force only by turning a `-0` component into `+0`; no built-in force
 /// gives `-0`.)
 ///

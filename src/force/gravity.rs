@@ -7,8 +7,8 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 
 /// Uniform gravity: `f = m g` on every free particle, potential energy `-m g . x`.
 ///
-/// A zero gravity (every component zero, as [`zero`](Self::zero) makes) adds nothing and takes
-/// no pass over the particles: the forces are left as they are. (Adding `m 0` would change a
+/// Accumulated, a zero gravity (every component zero, as [`zero`](Self::zero) makes) adds
+/// nothing and takes no pass over the particles: the forces are left as they are. (Adding `m 0` would change a
 /// float force only by turning a `-0` component into `+0`; no built-in force gives `-0`.)
 ///
 /// # Examples

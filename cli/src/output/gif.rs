@@ -86,11 +86,11 @@ impl GifRecorder {
         let root =
             BitMapBackend::gif(path, SIZE, DELAY_MS).map_err(|e| picture::backend_in_words(&e))?.into_drawing_area();
         for (index, time, points) in &self.frames {
-            root.fill(&WHITE).map_err(|e| picture::in_words(&e))?;
+            root.fill(&WHITE).map_err(picture::in_words)?;
             let title =
                 format!("{}  frame {index}  t = {} s", scenario.name, super::plot::number(*time, time.abs().max(1e-3)));
             picture::draw(&root, &self.shape, points, start, &view, text.then_some(title.as_str()))?;
-            root.present().map_err(|e| picture::in_words(&e))?;
+            root.present().map_err(picture::in_words)?;
         }
         Ok(())
     }

@@ -164,7 +164,7 @@ pub fn draw<DB: DrawingBackend<ErrorType: 'static>>(
     title: Option<&str>,
 ) -> Result<(), String> {
     let area = match title {
-        Some(t) => area.titled(t, ("sans-serif", 18)).map_err(|e| in_words(&e))?,
+        Some(t) => area.titled(t, ("sans-serif", 18)).map_err(in_words)?,
         None => area.clone(),
     };
     let (w, h) = area.dim_in_pixel();
@@ -186,7 +186,7 @@ pub fn draw<DB: DrawingBackend<ErrorType: 'static>>(
     if shape.edges.is_empty() {
         for (i, p) in points.iter().enumerate() {
             let c = colour(*p, *start.get(i).unwrap_or(&zero));
-            area.draw(&Circle::new(pixel(*p), 3, c.filled())).map_err(|e| in_words(&e))?;
+            area.draw(&Circle::new(pixel(*p), 3, c.filled())).map_err(in_words)?;
         }
         return Ok(());
     }
@@ -196,7 +196,7 @@ pub fn draw<DB: DrawingBackend<ErrorType: 'static>>(
         let mid = [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0, (p[2] + q[2]) / 2.0];
         let smid = [(sa[0] + sb[0]) / 2.0, (sa[1] + sb[1]) / 2.0, (sa[2] + sb[2]) / 2.0];
         let style = colour(mid, smid).stroke_width(1);
-        area.draw(&PathElement::new(vec![pixel(p), pixel(q)], style)).map_err(|e| in_words(&e))?;
+        area.draw(&PathElement::new(vec![pixel(p), pixel(q)], style)).map_err(in_words)?;
     }
     Ok(())
 }
@@ -216,23 +216,23 @@ pub fn colour_bar<DB: DrawingBackend<ErrorType: 'static>>(
     let (x0, x1) = (w as i32 / 4, 3 * w as i32 / 4);
     for x in x0..x1 {
         let c = viridis(f64::from(x - x0) / f64::from(x1 - x0));
-        area.draw(&Rectangle::new([(x, 6), (x + 1, 20)], c.filled())).map_err(|e| in_words(&e))?;
+        area.draw(&Rectangle::new([(x, 6), (x + 1, 20)], c.filled())).map_err(in_words)?;
     }
     if text {
         let style = ("sans-serif", 15).into_font().color(&BLACK);
         let (lo, hi) = view.values;
-        area.draw_text(&super::plot::number(lo, hi - lo), &style, (x0 - 70, 5)).map_err(|e| in_words(&e))?;
-        area.draw_text(&super::plot::number(hi, hi - lo), &style, (x1 + 8, 5)).map_err(|e| in_words(&e))?;
-        area.draw_text(shape.value_name(), &style, ((x0 + x1) / 2 - 40, 24)).map_err(|e| in_words(&e))?;
+        area.draw_text(&super::plot::number(lo, hi - lo), &style, (x0 - 70, 5)).map_err(in_words)?;
+        area.draw_text(&super::plot::number(hi, hi - lo), &style, (x1 + 8, 5)).map_err(in_words)?;
+        area.draw_text(shape.value_name(), &style, ((x0 + x1) / 2 - 40, 24)).map_err(in_words)?;
     }
     Ok(())
 }
 
 /// A plotting error in words: what failed, with the system's message for an I/O error (the
 /// plotting library's own text for its image backend is a `Debug` dump).
-pub fn in_words<E: std::error::Error + Send + Sync + 'static>(e: &DrawingAreaErrorKind<E>) -> String {
+pub fn in_words<E: std::error::Error + Send + Sync + 'static>(e: DrawingAreaErrorKind<E>) -> String {
     match e {
-        DrawingAreaErrorKind::BackendError(DrawingErrorKind::DrawingError(e)) => backend_in_words(e),
+        DrawingAreaErrorKind::BackendError(DrawingErrorKind::DrawingError(e)) => backend_in_words(&e),
         DrawingAreaErrorKind::BackendError(DrawingErrorKind::FontError(e)) => {
             format!("the labels' font could not be used ({e})")
         }
@@ -313,12 +313,12 @@ mod tests {
         let system = full.to_string();
         let e: DrawingAreaErrorKind<BitMapBackendError> =
             DrawingAreaErrorKind::BackendError(DrawingErrorKind::DrawingError(BitMapBackendError::IOError(full)));
-        assert_eq!(in_words(&e), format!("writing the image failed: {system}"));
+        assert_eq!(in_words(e), format!("writing the image failed: {system}"));
         let e: DrawingAreaErrorKind<BitMapBackendError> =
             DrawingAreaErrorKind::BackendError(DrawingErrorKind::DrawingError(BitMapBackendError::InvalidBuffer));
-        assert_eq!(in_words(&e), "the image buffer does not match the image's size");
-        let e: DrawingAreaErrorKind<BitMapBackendError> = DrawingAreaErrorKind::LayoutError;
-        assert_eq!(in_words(&e), "the picture's panels do not fit the image");
-        assert!(!in_words(&e).contains("Error"));
+        assert_eq!(in_words(e), "the image buffer does not match the image's size");
+        let layout = || -> DrawingAreaErrorKind<BitMapBackendError> { DrawingAreaErrorKind::LayoutError };
+        assert_eq!(in_words(layout()), "the picture's panels do not fit the image");
+        assert!(!in_words(layout()).contains("Error"));
     }
 }

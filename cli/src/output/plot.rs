@@ -242,7 +242,7 @@ fn chart<DB: DrawingBackend<ErrorType: 'static>>(
     if text {
         builder.caption(title, ("sans-serif", 20));
     }
-    let mut chart = builder.build_cartesian_2d(t0..t1, y0..y1).map_err(|e| picture::in_words(&e))?;
+    let mut chart = builder.build_cartesian_2d(t0..t1, y0..y1).map_err(picture::in_words)?;
     let mut mesh = chart.configure_mesh();
     let (tr, yr) = (t1 - t0, y1 - y0);
     let x_label = move |v: &f64| number(*v, tr);
@@ -252,11 +252,11 @@ fn chart<DB: DrawingBackend<ErrorType: 'static>>(
     } else {
         mesh.disable_x_axis().disable_y_axis();
     }
-    mesh.light_line_style(WHITE.mix(0.0)).draw().map_err(|e| picture::in_words(&e))?;
+    mesh.light_line_style(WHITE.mix(0.0)).draw().map_err(picture::in_words)?;
     for (_, colour, width, pts) in lines {
         chart
             .draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(*width)))
-            .map_err(|e| picture::in_words(&e))?;
+            .map_err(picture::in_words)?;
     }
     if text {
         let style = ("sans-serif", 15).into_font().color(&BLACK);
@@ -264,8 +264,8 @@ fn chart<DB: DrawingBackend<ErrorType: 'static>>(
             let y = 40 + 22 * i as i32;
             legend
                 .draw(&PathElement::new(vec![(8, y + 8), (34, y + 8)], colour.stroke_width(*width + 1)))
-                .map_err(|e| picture::in_words(&e))?;
-            legend.draw_text(label, &style, (40, y)).map_err(|e| picture::in_words(&e))?;
+                .map_err(picture::in_words)?;
+            legend.draw_text(label, &style, (40, y)).map_err(picture::in_words)?;
         }
     }
     Ok(())
@@ -289,12 +289,12 @@ fn energy_lines(samples: &[Sample]) -> Vec<Line> {
 /// Draws the figure into the PNG at `path`.
 fn draw(scenario: &Scenario, rec: &PlotRecorder, path: &Path) -> Result<(), String> {
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| picture::in_words(&e))?;
+    root.fill(&WHITE).map_err(picture::in_words)?;
     let text = font();
     let root = if text {
         let title =
             format!("{}: {}, {}, dt = {} s", scenario.name, scenario.integrator, scenario.scalar.name(), scenario.dt);
-        root.titled(&title, ("sans-serif", 26)).map_err(|e| picture::in_words(&e))?
+        root.titled(&title, ("sans-serif", 26)).map_err(picture::in_words)?
     } else {
         root
     };
@@ -338,7 +338,7 @@ fn draw(scenario: &Scenario, rec: &PlotRecorder, path: &Path) -> Result<(), Stri
     if !energies.is_empty() {
         chart(&bottom, "energy", "energy (J)", &energies, text)?;
     }
-    root.present().map_err(|e| picture::in_words(&e))
+    root.present().map_err(picture::in_words)
 }
 
 #[cfg(test)]
