@@ -29,7 +29,7 @@
 //!   feature, `DynSystem` (runtime size, `Vec`); both run the same slice kernels.
 //! - Scalars: [`Scalar`] for `f32`, `f64`, and `fixed`'s `FixedI32<Frac>` / `FixedI64<Frac>`
 //!   (Q16.16 = `I16F16`, Q8.24 = `I8F24`, ...). Fixed-point overflow is an error, never a wrap.
-//! - Forces: [`AnchorSpring`], [`Spring`], [`GridSprings`] (a lattice without a spring list), [`Gravity`], [`Drag`], tuples of forces, and your own
+//! - Forces: [`AnchorSpring`], [`Spring`], [`ZeroLengthSpring`] (compact, for long lists), [`GridSprings`] (a lattice without a spring list), [`Gravity`], [`Drag`], tuples of forces, and your own
 //!   through [`Force`].
 //! - Errors: building validates everything ([`ConfigError`]); a step that fails returns a
 //!   [`StepError`] and leaves the state exactly as it was.
@@ -101,7 +101,7 @@ pub mod prelude {
     pub use crate::fixed::types::{I8F24, I16F16};
     pub use crate::{
         AnchorSpring, ConfigError, Drag, Error, Evaluate, Force, ForwardEuler, Gravity, GridSprings, Integrator,
-        Particle, Rk4, Scalar, Spring, State, StepError, SymplecticEuler, System, VelocityVerlet,
+        Particle, Rk4, Scalar, Spring, State, StepError, SymplecticEuler, System, VelocityVerlet, ZeroLengthSpring,
     };
 }
 
@@ -129,6 +129,7 @@ pub use diagnostics::Diagnostics;
 pub use error::{AdvanceError, ConfigError, Error, Parameter, StepError};
 pub use force::{
     AnchorSpring, DampingProfile, Derivative, Drag, Element, Evaluate, Force, Gravity, JacobianProduct, Spring,
+    ZeroLengthSpring,
 };
 pub use integrate::{
     BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, Rk4, Scheme,

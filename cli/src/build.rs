@@ -2,13 +2,103 @@
 //! run's scalar, built with the library's constructors, every rejection named by field.
 
 use fixed::types::{I8F24, I16F16};
-use motes::{AnchorSpring, ConfigError, Drag, DynSystem, Force, Gravity, GridSprings, Particle, Scalar, Spring};
+use motes::{
+    AnchorSpring, ConfigError, DampingProfile, Derivative, Drag, DynSystem, Force, Gravity, GridSprings,
+    JacobianProduct, Particle, Scalar, Spring, State, StepError, ZeroLengthSpring,
+};
 
 use crate::lattice::Lattice;
 use crate::scenario::{ParticleSpec, ScalarKind, Scenario, ScenarioError};
 
 /// The force set of a general scenario: a spring list, anchor springs, gravity and drag.
-pub type Forces<S, const D: usize> = (Vec<Spring<S>>, Vec<AnchorSpring<S, D>>, Gravity<S, D>, Drag<S>);
+pub type Forces<S, const D: usize> = (Springs<S>, Vec<AnchorSpring<S, D>>, Gravity<S, D>, Drag<S>);
+
+/// A scenario's spring list, in the library's compact [`ZeroLengthSpring`]s when every spring
+/// has zero rest length and no axial damping (the same values, bit for bit, in half the memory
+/// and fewer instructions), otherwise as [`Spring`]s. One force type for both, so that the
+/// step loops are compiled once.
+#[derive(Clone, Debug)]
+pub enum Springs<S> {
+    /// Some spring has a rest length or axial damping.
+    General(Vec<Spring<S>>),
+    /// Every spring is a zero-rest-length spring with isotropic damping.
+    ZeroLength(Vec<ZeroLengthSpring<S>>),
+}
+
+impl<S: Scalar> Springs<S> {
+    /// The compact list when there are springs, every one allows it and its indices fit `u32`.
+    fn new(springs: Vec<Spring<S>>) -> Self {
+        if springs.is_empty() {
+            return Self::General(springs);
+        }
+        let compact = |s: &Spring<S>| {
+            let (a, b) = s.particles();
+            if s.rest_length() != S::ZERO || s.axial_damping() != S::ZERO {
+                return None;
+            }
+            ZeroLengthSpring::new(a.try_into().ok()?, b.try_into().ok()?, s.stiffness())
+                .ok()?
+                .with_damping(s.damping())
+                .ok()
+        };
+        match springs.iter().map(compact).collect::<Option<Vec<_>>>() {
+            Some(list) => Self::ZeroLength(list),
+            None => Self::General(springs),
+        }
+    }
+
+    /// What `--verbose` calls the list.
+    pub fn kernel_name(&self) -> &'static str {
+        match self {
+            Self::General(_) => KERNEL_LIST,
+            Self::ZeroLength(_) => KERNEL_ZERO_LENGTH,
+        }
+    }
+}
+
+/// [`Springs::kernel_name`] of a list of general springs.
+pub const KERNEL_LIST: &str = "spring list";
+/// [`Springs::kernel_name`] of a list of zero-rest-length springs.
+pub const KERNEL_ZERO_LENGTH: &str = "spring list (ZeroLengthSpring: zero rest length, 16 bytes a spring in f32)";
+
+impl<S: Scalar, const D: usize> Force<S, D> for Springs<S> {
+    fn validate(&self, particles: usize) -> Result<(), ConfigError> {
+        match self {
+            Self::General(l) => Force::<S, D>::validate(l, particles),
+            Self::ZeroLength(l) => Force::<S, D>::validate(l, particles),
+        }
+    }
+    fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+        match self {
+            Self::General(l) => l.accumulate(state, force),
+            Self::ZeroLength(l) => l.accumulate(state, force),
+        }
+    }
+    fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
+        match self {
+            Self::General(l) => l.potential_energy(state),
+            Self::ZeroLength(l) => l.potential_energy(state),
+        }
+    }
+    fn jacobian_product(&self, state: &State<'_, S, D>, product: JacobianProduct<'_, S, D>) -> Result<(), StepError> {
+        match self {
+            Self::General(l) => l.jacobian_product(state, product),
+            Self::ZeroLength(l) => l.jacobian_product(state, product),
+        }
+    }
+    fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
+        match self {
+            Self::General(l) => l.row_bounds(state, derivative, rows),
+            Self::ZeroLength(l) => l.row_bounds(state, derivative, rows),
+        }
+    }
+    fn damping_profile(&self) -> Option<DampingProfile> {
+        match self {
+            Self::General(l) => Force::<S, D>::damping_profile(l),
+            Self::ZeroLength(l) => Force::<S, D>::damping_profile(l),
+        }
+    }
+}
 
 pub(crate) fn config(field: impl Into<String>, message: impl Into<String>) -> ScenarioError {
     ScenarioError { line: None, field: Some(field.into()), message: message.into() }
@@ -127,7 +217,7 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
         anchors.push(anchor);
     }
     let (gravity, drag) = uniform::<S, D>(scenario)?;
-    let system = new_system(&particles, (springs, anchors, gravity, drag), lattice.as_ref())?;
+    let system = new_system(&particles, (Springs::new(springs), anchors, gravity, drag), lattice.as_ref())?;
     Ok((system, lattice))
 }
 

@@ -180,14 +180,13 @@ impl<S: Scalar, const D: usize> Task<S, D> for Stepper<'_, '_, S, D> {
         }
         let (sys, lattice) = build::build::<S, D>(self.scenario)?;
         self.warn_unstable::<_, I, W>(&sys)?;
-        self.steps(sys, lattice, integrator, KERNEL_LIST)
+        let kernel = sys.forces().0.kernel_name();
+        self.steps(sys, lattice, integrator, kernel)
     }
 }
 
 /// [`Outcome::kernel`] of a plain lattice.
 pub const KERNEL_LATTICE: &str = "lattice (GridSprings: the 4-neighbour stencil, fused with Euler steps)";
-/// [`Outcome::kernel`] of any other scenario.
-pub const KERNEL_LIST: &str = "spring list";
 
 impl<S: Scalar, const D: usize> Stepper<'_, '_, S, D> {
     /// Warns when `dt` is at or above the scheme's stability limit: the exact one for small

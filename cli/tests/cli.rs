@@ -569,7 +569,16 @@ fn verbose_names_the_kernel() {
     assert!(ns > 0.0 && ns.is_finite(), "{line}");
     let dir = tempfile::tempdir().unwrap();
     let osc = write(dir.path(), "osc.toml", OSC);
-    assert!(run(&osc).contains("kernel: spring list"));
+    assert!(run(&osc).contains("kernel: spring list\n"));
+    // Zero-rest-length springs go into the compact list; one rest length keeps the general one.
+    let pair = |rest: f64| {
+        let text = format!(
+            "{OSC}\n[[particle]]\nposition = [2.0]\nmass = 1.0\n\n[[spring]]\na = 0\nb = 1\nstiffness = 1.0\nrest_length = {rest:?}\n"
+        );
+        write(dir.path(), &format!("pair-{rest}.toml"), &text)
+    };
+    assert!(run(&pair(0.0)).contains("kernel: spring list (ZeroLengthSpring"));
+    assert!(run(&pair(0.5)).contains("kernel: spring list\n"));
     motes().args(["run", "--quiet", "--verbose"]).arg(&pinch).assert().failure();
 }
 

@@ -40,11 +40,13 @@ mod drag;
 mod gravity;
 mod grid;
 mod spring;
+mod zero_length;
 
 pub use anchor::AnchorSpring;
 pub use drag::Drag;
 pub use gravity::Gravity;
 pub use spring::Spring;
+pub use zero_length::ZeroLengthSpring;
 
 use crate::kernel::{BlockVisitor, EulerStep, Kernel, SpeedPath};
 use crate::{ConfigError, Scalar, State, StepError};

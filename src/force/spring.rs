@@ -88,6 +88,12 @@ impl<S: Scalar> Spring<S> {
         Self { a: 0, b: 0, stiffness: S::ZERO, rest_length: S::ZERO, damping: S::ZERO, axial_damping: S::ZERO }
     }
 
+    /// A zero-rest-length spring without the checks of [`new`](Self::new), for
+    /// [`ZeroLengthSpring`](super::ZeroLengthSpring), whose own constructors made them.
+    pub(super) const fn zero_length(a: usize, b: usize, k: S, damping: S) -> Self {
+        Self { a, b, stiffness: k, rest_length: S::ZERO, damping, axial_damping: S::ZERO }
+    }
+
     /// Sets the rest length `L`.
     ///
     /// # Errors

@@ -2,7 +2,10 @@
 
 use crate::common::{s, to_f64};
 use fixed::types::{I8F24, I16F16};
-use motes::{AnchorSpring, Drag, Force, ForwardEuler, Gravity, Particle, Scalar, Spring, State, System};
+use motes::{
+    AnchorSpring, Derivative, Drag, Force, ForwardEuler, Gravity, JacobianProduct, Particle, Scalar, Spring, State,
+    System, ZeroLengthSpring,
+};
 
 /// Evaluates `force` at a two-particle 2D state, in `S`, returning f64 forces.
 fn eval2<S: Scalar, F: Force<S, 2>>(force: &F, x: [[f64; 2]; 2], v: [[f64; 2]; 2], m: [f64; 2]) -> [[f64; 2]; 2] {
@@ -179,3 +182,96 @@ fn zero_gravity_and_drag_leave_the_forces<S: Scalar + core::fmt::Debug>(_: ()) {
     assert_eq!(f.map(to_f64), [[-0.25, 1.5 - 2.0 + 0.5]]);
 }
 per_scalar!(zero_gravity_and_drag_leave_the_forces { f64: f64 => (), f32: f32 => (), q16_16: I16F16 => (), q8_24: I8F24 => () });
+
+/// A random network's bits in `S`: 12 particles in 3D (two pinned), 30 springs between random
+/// pairs with k in [0, 4) and b in [0, 1), positions and velocities in [-1, 1), from a fixed
+/// linear congruential sequence.
+fn random_network<S: Scalar>() -> (Vec<Particle<S, 3>>, Vec<Spring<S>>, Vec<ZeroLengthSpring<S>>) {
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    let mut next = move || {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let particles = (0..12)
+        .map(|i| {
+            let x = [(); 3].map(|()| s::<S>(2.0 * next() - 1.0));
+            let v = [(); 3].map(|()| s::<S>(2.0 * next() - 1.0));
+            if i < 2 { Particle::pinned(x, v) } else { Particle::free(x, v, s(0.5 + next())) }.unwrap()
+        })
+        .collect();
+    let (mut springs, mut compact) = (Vec::new(), Vec::new());
+    while springs.len() < 30 {
+        let (a, b) = ((next() * 12.0) as u32, (next() * 12.0) as u32);
+        if a == b {
+            continue;
+        }
+        let (k, damping) = (s::<S>(4.0 * next()), s::<S>(next()));
+        springs.push(Spring::new(a as usize, b as usize, k).unwrap().with_damping(damping).unwrap());
+        compact.push(ZeroLengthSpring::new(a, b, k).unwrap().with_damping(damping).unwrap());
+    }
+    (particles, springs, compact)
+}
+
+/// A `ZeroLengthSpring` gives, bit for bit, what the equivalent `Spring` gives: forces,
+/// energy, Jacobian products, advisor bounds and damping profile, and 200 Euler steps.
+fn zero_length_springs_match_springs<S: Scalar + core::fmt::Debug>(_: ()) {
+    let (particles, springs, compact) = random_network::<S>();
+    let bits = |f: &[[S; 3]]| f.iter().map(|p| p.map(|c| c.to_f64().to_bits())).collect::<Vec<_>>();
+    let mut general = motes::DynSystem::new(&particles, springs.clone()).unwrap();
+    let mut zero = motes::DynSystem::new(&particles, compact.clone()).unwrap();
+    let (x, v) = (general.positions().to_vec(), general.velocities().to_vec());
+    let m: Vec<S> = (0..12).map(|i| general.mass(i).unwrap_or(S::ZERO)).collect();
+    let state = State { position: &x, velocity: &v, mass: &m };
+    let (mut f1, mut f2) = (vec![[S::ZERO; 3]; 12], vec![[S::ZERO; 3]; 12]);
+    springs.accumulate(&state, &mut f1).unwrap();
+    compact.accumulate(&state, &mut f2).unwrap();
+    assert_eq!(bits(&f1), bits(&f2), "{} forces", S::NAME);
+    assert!(f1.iter().flatten().any(|c| *c != S::ZERO));
+    let energy = |e: S| e.to_f64().to_bits();
+    assert_eq!(energy(springs.potential_energy(&state).unwrap()), energy(compact.potential_energy(&state).unwrap()));
+    let (cx, cv) = (s::<S>(0.25), s::<S>(-0.5));
+    let (mut j1, mut j2) = (vec![[S::ZERO; 3]; 12], vec![[S::ZERO; 3]; 12]);
+    springs.jacobian_product(&state, JacobianProduct { cx, cv, w: &v, out: &mut j1 }).unwrap();
+    compact.jacobian_product(&state, JacobianProduct { cx, cv, w: &v, out: &mut j2 }).unwrap();
+    assert_eq!(bits(&j1), bits(&j2), "{} Jacobian products", S::NAME);
+    for derivative in [Derivative::Position, Derivative::Velocity] {
+        let (mut r1, mut r2) = (vec![S::ZERO; 12], vec![S::ZERO; 12]);
+        springs.row_bounds(&state, derivative, &mut r1).unwrap();
+        compact.row_bounds(&state, derivative, &mut r2).unwrap();
+        assert_eq!(r1, r2, "{} {derivative:?} bounds", S::NAME);
+    }
+    assert_eq!(Force::<S, 3>::damping_profile(&springs), Force::<S, 3>::damping_profile(&compact));
+    for _ in 0..200 {
+        general.step(&mut ForwardEuler, s(1.0 / 256.0)).unwrap();
+        zero.step(&mut ForwardEuler, s(1.0 / 256.0)).unwrap();
+    }
+    assert_eq!(bits(general.positions()), bits(zero.positions()), "{} positions", S::NAME);
+    assert_eq!(bits(general.velocities()), bits(zero.velocities()), "{} velocities", S::NAME);
+}
+per_scalar!(zero_length_springs_match_springs { f64: f64 => (), f32: f32 => (), q16_16: I16F16 => (), q8_24: I8F24 => () });
+
+#[test]
+fn zero_length_springs_report_bad_input() {
+    use motes::{ConfigError, Parameter, StepError};
+    assert_eq!(ZeroLengthSpring::new(3, 3, 1.0_f32), Err(ConfigError::SelfSpring { particle: 3 }));
+    let negative = ConfigError::InvalidParameter { parameter: Parameter::Stiffness, index: None };
+    assert_eq!(ZeroLengthSpring::new(0, 1, -1.0_f32), Err(negative));
+    assert!(ZeroLengthSpring::new(0, 1, 1.0_f32).unwrap().with_damping(f32::NAN).is_err());
+    let particles = [Particle::free([0.0_f32], [0.0], 1.0).unwrap(); 2];
+    let far = [ZeroLengthSpring::new(0, 5, 1.0).unwrap()];
+    assert_eq!(System::new(particles, far).err(), Some(ConfigError::ParticleOutOfRange { particle: 5, len: 2 }));
+    // Directly on buffers shorter than the indices: a typed error, nothing written.
+    let (x, v, m) = ([[1.0_f32], [2.0]], [[0.0]; 2], [1.0; 2]);
+    let state = State { position: &x, velocity: &v, mass: &m };
+    let mut f = [[0.0]];
+    let near = [ZeroLengthSpring::new(0, 1, 1.0).unwrap()];
+    assert_eq!(near.accumulate(&state, &mut f), Err(StepError::ParticleOutOfRange { particle: 1 }));
+    assert_eq!(f, [[0.0]]);
+    // Q16.16 overflow of the offset is named by particle a, as a Spring names it.
+    let (x, v) = ([[I16F16::MAX], [I16F16::MIN]], [[I16F16::ZERO]; 2]);
+    let m = [I16F16::ONE; 2];
+    let state = State { position: &x, velocity: &v, mass: &m };
+    let mut f = [[I16F16::ZERO]; 2];
+    let q = [ZeroLengthSpring::new(1, 0, I16F16::ONE).unwrap()];
+    assert_eq!(q.accumulate(&state, &mut f), Err(StepError::Overflow { particle: Some(1) }));
+}

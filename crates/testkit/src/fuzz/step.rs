@@ -6,10 +6,12 @@ use arbitrary::{Result, Unstructured};
 use motes::{
     AnchorSpring, BackwardEuler, Drag, DynSystem, Force, ForwardEuler, Gravity, GridSprings, Heun, ImplicitMidpoint,
     Midpoint, Particle, Rk4, Scalar, SolverSettings, Spring, StepError, SymplecticEuler, VelocityVerlet,
+    ZeroLengthSpring,
 };
 
 /// The force set of every harness.
-pub type Forces<S, const D: usize> = (Vec<Spring<S>>, Vec<AnchorSpring<S, D>>, Gravity<S, D>, Drag<S>);
+pub type Forces<S, const D: usize> =
+    (Vec<Spring<S>>, Vec<ZeroLengthSpring<S>>, Vec<AnchorSpring<S, D>>, Gravity<S, D>, Drag<S>);
 /// The system of every harness.
 pub type Sys<S, const D: usize> = DynSystem<S, Forces<S, D>, D>;
 
@@ -91,6 +93,15 @@ pub fn arbitrary_system<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> 
             springs.push(s);
         }
     }
+    let mut compact = Vec::new();
+    for _ in 0..u.int_in_range(0..=16)? {
+        let (a, b) =
+            (u32::from(u.arbitrary::<u8>()?) % (n as u32 + 2), u32::from(u.arbitrary::<u8>()?) % (n as u32 + 2));
+        if let Ok(s) = ZeroLengthSpring::new(a, b, value(u)?).and_then(|s| s.with_damping(value(u).unwrap_or(S::ZERO)))
+        {
+            compact.push(s);
+        }
+    }
     let mut anchors = Vec::new();
     for _ in 0..u.int_in_range(0..=8)? {
         let p = usize::from(u.arbitrary::<u8>()?) % (n + 1);
@@ -100,7 +111,7 @@ pub fn arbitrary_system<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> 
     }
     let gravity = Gravity::new(vector(u)?).unwrap_or(Gravity::new([S::ZERO; D]).expect("zero gravity is valid"));
     let drag = Drag::new(value(u)?).unwrap_or(Drag::new(S::ZERO).expect("zero drag is valid"));
-    Ok(DynSystem::new(&particles, (springs, anchors, gravity, drag)).ok())
+    Ok(DynSystem::new(&particles, (springs, compact, anchors, gravity, drag)).ok())
 }
 
 /// The `step_f32` / `step_fixed` invariants: no panic; every failure a typed step error with the
@@ -252,7 +263,13 @@ pub fn energy<const D: usize>(u: &mut Unstructured<'_>) -> Result<()> {
     for _ in 0..u.int_in_range(0..=4)? {
         anchors.push(AnchorSpring::new(u.choose_index(n)?, [0.0; D], param(u, 1000)?, param(u, 50)?).expect("valid"));
     }
-    let forces = (springs, anchors, Gravity::new([0.0; D]).expect("zero"), Drag::new(param(u, 20)?).expect("c >= 0"));
+    let forces = (
+        springs,
+        Vec::new(),
+        anchors,
+        Gravity::new([0.0; D]).expect("zero"),
+        Drag::new(param(u, 20)?).expect("c >= 0"),
+    );
     let mut sys: Sys<f64, D> = DynSystem::new(&particles, forces).expect("valid passive system");
     let e0 = sys.diagnostics().expect("f64").total;
     let steps = u.int_in_range(1..=200)?;
@@ -345,7 +362,13 @@ pub fn differential<const D: usize>(u: &mut Unstructured<'_>) -> Result<()> {
             .collect();
         DynSystem::new(
             &particles,
-            (springs, Vec::new(), Gravity::new([S::ZERO; D]).expect("zero"), Drag::new(S::ZERO).expect("zero")),
+            (
+                springs,
+                Vec::new(),
+                Vec::new(),
+                Gravity::new([S::ZERO; D]).expect("zero"),
+                Drag::new(S::ZERO).expect("zero"),
+            ),
         )
         .expect("valid")
     }
