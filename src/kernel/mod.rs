@@ -149,9 +149,13 @@ impl<S: Scalar, const D: usize> Pointwise<S, D> {
     /// nothing, and `0 v` (`+-0`) subtracts nothing from a force that is never -0 (the float
     /// force `0 - t` is +0 for `t = +-0`, and `a + b` is -0 only when both are); in fixed
     /// point both are exact. Gravity comes as each particle's `m g`
-    /// ([`EulerStep::gravity_force`], with `g = 0` when there is none).
+    /// ([`EulerStep::gravity_force`], with `g = 0` when there is none). A zero gravity or
+    /// drag counts as absent, for the same reason (and [`Gravity`](crate::Gravity) and
+    /// [`Drag`](crate::Drag) skip it in `accumulate`): the loop without terms then runs, which
+    /// does not read `gravity_force`.
     pub(crate) fn fused(&self) -> FusedTerms<S> {
-        match (self.gravity.is_some(), self.drag) {
+        let gravity = self.gravity.filter(|g| g.iter().any(|&c| c != S::ZERO));
+        match (gravity.is_some(), self.drag.filter(|&c| c != S::ZERO)) {
             (false, None) => FusedTerms::None,
             (true, Some(_)) if self.drag_first => FusedTerms::Unfused,
             (_, c) => FusedTerms::GravityThenDrag(c.unwrap_or(S::ZERO)),

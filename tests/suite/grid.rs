@@ -763,6 +763,39 @@ per_scalar!(fused_terms_are_the_step {
     q8_24: I8F24 => (),
 });
 
+/// A zero gravity and a zero drag (components `-0` too) are no terms: the lattice with them
+/// fuses without each particle's `m g` and writes the bits of the lattice's own step.
+fn zero_terms_fuse_as_none<S: Scalar>((): ()) {
+    use motes::{Drag, Gravity};
+    let bits = |f: &[[S; 3]]| -> Vec<[u64; 3]> { f.iter().map(|p| to_f64(*p).map(f64::to_bits)).collect() };
+    let zero = (Gravity::new([s::<S>(-0.0), S::ZERO, S::ZERO]).unwrap(), Drag::new(s::<S>(-0.0)).unwrap());
+    for (rows, cols) in SHAPES.into_iter().chain([(41, 41), (4, 2)]) {
+        let (x, v, m, grid, _) = case::<S, 3>(rows, cols, 2, 7 + rows as u64 * 3 + cols as u64);
+        let state = State { position: &x, velocity: &v, mass: &m };
+        let w: Vec<[S; 3]> = m.iter().map(|&m| [if m == S::ZERO { S::ZERO } else { S::ONE }; 3]).collect();
+        let (mut alone, mut with) = (vec![[S::ZERO; 3]; x.len()], vec![[S::ZERO; 3]; x.len()]);
+        grid.accumulate(&state, &mut alone).unwrap();
+        (grid, zero.0, zero.1).accumulate(&state, &mut with).unwrap();
+        assert_eq!(bits(&alone), bits(&with));
+        let (want_x, want_v) = euler_reference(&x, &v, &w, &alone, s(0.0625), false);
+        let (mut nx, mut nv, mut scratch) = (vec![[S::ONE; 3]; x.len()], vec![[S::ONE; 3]; x.len()], alone.clone());
+        let step = motes::EulerStep {
+            inv_mass: &w,
+            gravity_force: &[],
+            dt: s(0.0625),
+            symplectic: false,
+            next_position: &mut nx,
+            next_velocity: &mut nv,
+            scratch: &mut scratch,
+        };
+        assert_eq!((grid, zero.0, zero.1).fused_euler(&state, step), cols >= 2, "{rows}x{cols}");
+        if cols >= 2 {
+            assert_eq!((bits(&nx), bits(&nv)), (bits(&want_x), bits(&want_v)), "{rows}x{cols}");
+        }
+    }
+}
+per_scalar!(zero_terms_fuse_as_none { f64: f64 => (), f32: f32 => (), q16_16: I16F16 => (), q8_24: I8F24 => () });
+
 /// Why the grid sums differences: on the seed's 41 x 41 lattice placed at (1, 1) (positions
 /// of order 1, neighbours 0.025 apart) with small random displacements, the f32 force
 /// `-k sum (x_c - x_nb)` is far closer to the exact force (f64 from the same f32 inputs) than
