@@ -98,6 +98,12 @@ pub enum ConfigError {
         /// The particle.
         particle: usize,
     },
+    /// A finite element without `D + 1` distinct nodes, or whose rest shape is degenerate
+    /// (zero area or volume) or inverted.
+    InvalidElement {
+        /// The element's index in its list, when known.
+        element: Option<usize>,
+    },
     /// A fixed-point overflow while deriving a quantity (e.g. `1 / mass`) from the configuration.
     Overflow {
         /// Which parameter.
@@ -129,6 +135,15 @@ impl fmt::Display for ConfigError {
                 write!(f, "particle index {particle} out of range for a system of {len} particles")
             }
             Self::SelfSpring { particle } => write!(f, "spring connects particle {particle} to itself"),
+            Self::InvalidElement { element } => {
+                f.write_str(
+                    "finite element needs D + 1 distinct nodes at rest in a non-degenerate, positively oriented shape",
+                )?;
+                if let Some(i) = element {
+                    write!(f, " (element {i})")?;
+                }
+                Ok(())
+            }
             Self::Overflow { parameter, index } => {
                 write!(f, "fixed-point overflow deriving a value from the {parameter}")?;
                 if let Some(i) = index {

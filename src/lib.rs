@@ -29,7 +29,7 @@
 //!   feature, `DynSystem` (runtime size, `Vec`); both run the same slice kernels.
 //! - Scalars: [`Scalar`] for `f32`, `f64`, and `fixed`'s `FixedI32<Frac>` / `FixedI64<Frac>`
 //!   (Q16.16 = `I16F16`, Q8.24 = `I8F24`, ...). Fixed-point overflow is an error, never a wrap.
-//! - Forces: [`AnchorSpring`], [`Spring`], [`ZeroLengthSpring`] (compact, for long lists), [`GridSprings`] (a lattice without a spring list), [`Gravity`], [`Drag`], tuples of forces, and your own
+//! - Forces: [`AnchorSpring`], [`Spring`], [`ZeroLengthSpring`] (compact, for long lists), [`GridSprings`] (a lattice without a spring list), [`FiniteElements`] (elastic triangles and tetrahedra), [`Gravity`], [`Drag`], tuples of forces, and your own
 //!   through [`Force`].
 //! - Errors: building validates everything ([`ConfigError`]); a step that fails returns a
 //!   [`StepError`] and leaves the state exactly as it was.
@@ -116,6 +116,7 @@ mod exact;
 mod force;
 mod integrate;
 mod kernel;
+mod matrix;
 mod particle;
 mod scalar;
 mod stability;
@@ -128,8 +129,8 @@ pub use cloth::{Cloth, Links, Pin};
 pub use diagnostics::Diagnostics;
 pub use error::{AdvanceError, ConfigError, Error, Parameter, StepError};
 pub use force::{
-    AnchorSpring, DampingProfile, Derivative, Drag, Element, Evaluate, Force, Gravity, JacobianProduct, Spring,
-    ZeroLengthSpring,
+    AnchorSpring, DampingProfile, Derivative, Drag, Element, Evaluate, FiniteElements, Force, Gravity, JacobianProduct,
+    Material, Model, Simplex, Spring, ZeroLengthSpring,
 };
 pub use integrate::{
     BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, Rk4, Scheme,

@@ -37,6 +37,7 @@
 
 mod anchor;
 mod drag;
+mod fem;
 mod gravity;
 mod grid;
 mod spring;
@@ -44,6 +45,7 @@ mod zero_length;
 
 pub use anchor::AnchorSpring;
 pub use drag::Drag;
+pub use fem::{FiniteElements, Material, Model, Simplex};
 pub use gravity::Gravity;
 pub use spring::Spring;
 pub use zero_length::ZeroLengthSpring;

@@ -10,6 +10,7 @@ mod common;
 mod analytic;
 mod cloth;
 mod errors;
+mod fem;
 mod firmware_digests;
 mod forces;
 mod forward_euler;

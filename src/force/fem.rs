@@ -1,0 +1,519 @@
+//! Finite elements: elastic triangles (2D) and tetrahedra (3D) on the particles, with
+//! stiffness-proportional (Rayleigh) damping.
+
+use super::{DampingProfile, Derivative, Force, JacobianProduct, State, non_negative, overflow, read, slot};
+use crate::matrix::{self, Matrix};
+use crate::vector::{add, sub};
+use crate::{ConfigError, Parameter, Scalar, StepError};
+
+/// The constitutive model of a [`Material`]: the first Piola-Kirchhoff stress `P(F)` of the
+/// deformation gradient `F`, and its energy density `psi(F)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
+pub enum Model {
+    /// Linear elasticity: `e = (F + F^T)/2 - I`, `P = 2 mu e + lambda tr(e) I`,
+    /// `psi = mu e:e + lambda tr(e)^2 / 2`. Not invariant under rotation: a rigidly rotated
+    /// element feels a force.
+    Linear,
+    /// St. Venant-Kirchhoff: `E = (F^T F - I)/2`, `P = F (2 mu E + lambda tr(E) I)`,
+    /// `psi = mu E:E + lambda tr(E)^2 / 2`.
+    StVenantKirchhoff,
+}
+
+/// An elastic material: its model, the Lame parameters `mu` and `lambda`, and the Rayleigh
+/// damping coefficient `rayleigh` (the damping force is `-rayleigh K v`, `K = -df/dx` the
+/// model's stiffness at the current state).
+///
+/// # Examples
+///
+/// ```
+/// use motes::{Material, Model};
+/// let m = Material::new(Model::StVenantKirchhoff, 1.0_f32, 4.0)?.with_rayleigh(0.05)?;
+/// assert_eq!((m.model(), m.mu(), m.lambda(), m.rayleigh()), (Model::StVenantKirchhoff, 1.0, 4.0, 0.05));
+/// # Ok::<(), motes::ConfigError>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Material<S> {
+    model: Model,
+    mu: S,
+    lambda: S,
+    rayleigh: S,
+}
+
+impl<S: Scalar> Material<S> {
+    /// A material of `model` with Lame parameters `mu` (shear modulus) and `lambda`, undamped.
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::InvalidParameter`] ([`Parameter::Stiffness`]) if `mu` or `lambda` is
+    /// negative or not finite.
+    pub fn new(model: Model, mu: S, lambda: S) -> Result<Self, ConfigError> {
+        Ok(Self {
+            model,
+            mu: non_negative(mu, Parameter::Stiffness, None)?,
+            lambda: non_negative(lambda, Parameter::Stiffness, None)?,
+            rayleigh: S::ZERO,
+        })
+    }
+
+    /// Sets the Rayleigh damping coefficient.
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::InvalidParameter`] ([`Parameter::Damping`]) if it is negative or not
+    /// finite.
+    pub fn with_rayleigh(mut self, rayleigh: S) -> Result<Self, ConfigError> {
+        self.rayleigh = non_negative(rayleigh, Parameter::Damping, None)?;
+        Ok(self)
+    }
+
+    /// The model.
+    #[must_use]
+    pub const fn model(&self) -> Model {
+        self.model
+    }
+    /// The shear modulus `mu`.
+    #[must_use]
+    pub const fn mu(&self) -> S {
+        self.mu
+    }
+    /// The Lame parameter `lambda`.
+    #[must_use]
+    pub const fn lambda(&self) -> S {
+        self.lambda
+    }
+    /// The Rayleigh damping coefficient.
+    #[must_use]
+    pub const fn rayleigh(&self) -> S {
+        self.rayleigh
+    }
+
+    /// `2 mu X + lambda tr(X) I`, the linear stress of a strain `X`.
+    fn linear_stress<const D: usize>(&self, x: &Matrix<S, D>) -> Option<Matrix<S, D>> {
+        let two_mu = self.mu.checked_add(self.mu)?;
+        matrix::add_diagonal(&matrix::scale(two_mu, x)?, self.lambda.checked_mul(matrix::trace(x)?)?)
+    }
+
+    /// `mu X:X + lambda tr(X)^2 / 2`, the energy density of a strain `X`.
+    fn linear_energy<const D: usize>(&self, x: &Matrix<S, D>) -> Option<S> {
+        let t = matrix::trace(x)?;
+        let volumetric = crate::vector::half(self.lambda.checked_mul(t.checked_mul(t)?)?)?;
+        self.mu.checked_mul(matrix::contract(x, x)?)?.checked_add(volumetric)
+    }
+
+    /// The strain of the model at `F`: `(F + F^T)/2 - I` or `(F^T F - I)/2`.
+    fn strain<const D: usize>(&self, f: &Matrix<S, D>) -> Option<Matrix<S, D>> {
+        let minus_one = S::ZERO.checked_sub(S::ONE)?;
+        match self.model {
+            Model::Linear => matrix::add_diagonal(&matrix::symmetric_part(f)?, minus_one),
+            Model::StVenantKirchhoff => {
+                let c = matrix::mul(&matrix::transpose(f), f)?;
+                let mut e = matrix::add_diagonal(&c, minus_one)?;
+                for x in e.iter_mut().flatten() {
+                    *x = crate::vector::half(*x)?;
+                }
+                Some(e)
+            }
+        }
+    }
+
+    /// The stress `P(F)`.
+    fn stress<const D: usize>(&self, f: &Matrix<S, D>) -> Option<Matrix<S, D>> {
+        let s = self.linear_stress(&self.strain(f)?)?;
+        match self.model {
+            Model::Linear => Some(s),
+            Model::StVenantKirchhoff => matrix::mul(f, &s),
+        }
+    }
+
+    /// The stress differential `dP(F; dF)`.
+    fn stress_differential<const D: usize>(&self, f: &Matrix<S, D>, df: &Matrix<S, D>) -> Option<Matrix<S, D>> {
+        match self.model {
+            Model::Linear => self.linear_stress(&matrix::symmetric_part(df)?),
+            Model::StVenantKirchhoff => {
+                // dP = dF S + F (2 mu dE + lambda tr(dE) I), dE = sym(F^T dF)
+                let s = self.linear_stress(&self.strain(f)?)?;
+                let de = matrix::symmetric_part(&matrix::mul(&matrix::transpose(f), df)?)?;
+                matrix::add(&matrix::mul(df, &s)?, &matrix::mul(f, &self.linear_stress(&de)?)?)
+            }
+        }
+    }
+
+    /// A bound on the spectral norm of `dF -> dP(F; dF)` for rank-one `dF`, for the advisor:
+    /// `2 mu + lambda` for the linear model; `|S|_inf + (2 mu + D lambda) |F|_F^2` for St.
+    /// Venant-Kirchhoff (`|S|_inf` the largest absolute row sum of `S = 2 mu E + lambda tr(E)
+    /// I`, at least its spectral norm as `S` is symmetric).
+    fn stiffness_bound<const D: usize>(&self, f: &Matrix<S, D>) -> Option<S> {
+        let two_mu = self.mu.checked_add(self.mu)?;
+        match self.model {
+            Model::Linear => two_mu.checked_add(self.lambda),
+            Model::StVenantKirchhoff => {
+                let s = self.linear_stress(&self.strain(f)?)?;
+                let mut row_sum = S::ZERO;
+                for row in &s {
+                    let sum = row.iter().try_fold(S::ZERO, |acc, x| acc.checked_add(x.checked_abs()?))?;
+                    row_sum = if sum > row_sum { sum } else { row_sum };
+                }
+                let d = S::from_f64(if D == 2 { 2.0 } else { 3.0 })?;
+                let c = two_mu.checked_add(d.checked_mul(self.lambda)?)?;
+                row_sum.checked_add(c.checked_mul(matrix::contract(f, f)?)?)
+            }
+        }
+    }
+}
+
+/// One element: a triangle (`D = 2`, 3 nodes) or a tetrahedron (`D = 3`, 4 nodes), with its
+/// rest shape computed once: `Dm^-1` (`Dm` has the columns `X_k - X_0`, `k = 1..D`, of the rest
+/// positions), the rest area or volume `W = det(Dm) / D!`, and `G = W Dm^-T`.
+///
+/// # Numeric behaviour
+///
+/// The rest data are computed in `f64` from the rest positions and rounded once to `S`, so
+/// that in fixed point `Dm^-1` and `G` (whose product with the stress is the force) are as
+/// close as the format allows; `W` itself is only used for the energy.
+///
+/// # Examples
+///
+/// ```
+/// use motes::Simplex;
+/// let rest = [[0.0_f64, 0.0], [2.0, 0.0], [0.0, 1.0]];
+/// let tri = Simplex::new(&[0, 1, 2], &rest)?;
+/// assert_eq!((tri.nodes(), tri.volume()), (&[0, 1, 2][..], 1.0));
+/// // clockwise: inverted
+/// assert!(Simplex::new(&[0, 2, 1], &rest).is_err());
+/// # Ok::<(), motes::ConfigError>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Simplex<S, const D: usize> {
+    nodes: [u32; 4],
+    dm_inv: Matrix<S, D>,
+    g: Matrix<S, D>,
+    volume: S,
+}
+
+impl<S: Scalar, const D: usize> Simplex<S, D> {
+    /// The element of the `D + 1` particles `nodes` (counter-clockwise in 2D; in 3D with
+    /// `(X_1 - X_0) . ((X_2 - X_0) x (X_3 - X_0)) > 0`), at rest at `rest[node]`.
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::ParticleOutOfRange`] if a node is not an index of `rest`;
+    /// [`ConfigError::InvalidElement`] if there are not `D + 1` distinct nodes (or `D` is not
+    /// 2 or 3), or the rest element is degenerate (zero area or volume) or inverted; with
+    /// `element: None` (a list's builder names it); [`ConfigError::Unrepresentable`] if its
+    /// rest data do not fit `S`.
+    pub fn new(nodes: &[u32], rest: &[[S; D]]) -> Result<Self, ConfigError> {
+        let invalid = ConfigError::InvalidElement { element: None };
+        if !(D == 2 || D == 3) || nodes.len() != D + 1 {
+            return Err(invalid);
+        }
+        let mut ids = [0u32; 4];
+        for (i, (slot, &n)) in ids.iter_mut().zip(nodes).enumerate() {
+            if nodes.get(..i).is_some_and(|before| before.contains(&n)) {
+                return Err(invalid);
+            }
+            *slot = n;
+        }
+        let position = |k: usize| -> Result<[f64; D], ConfigError> {
+            let n = usize::try_from(ids.get(k).copied().unwrap_or(0)).unwrap_or(usize::MAX);
+            let p = rest.get(n).ok_or(ConfigError::ParticleOutOfRange { particle: n, len: rest.len() })?;
+            Ok(p.map(Scalar::to_f64))
+        };
+        let origin = position(0)?;
+        let mut dm = [[0.0; D]; D];
+        for k in 0..D {
+            let x = position(k + 1)?;
+            for (row, (xr, or)) in dm.iter_mut().zip(x.iter().zip(origin)) {
+                if let Some(c) = row.get_mut(k) {
+                    *c = xr - or;
+                }
+            }
+        }
+        let (det, inv) = matrix::inverse_f64(&dm).ok_or(invalid)?;
+        if det <= 0.0 {
+            return Err(invalid);
+        }
+        let volume = det / if D == 2 { 2.0 } else { 6.0 };
+        let unrepresentable = ConfigError::Unrepresentable { parameter: Parameter::Position };
+        let to_s = |m: &Matrix<f64, D>| -> Result<Matrix<S, D>, ConfigError> {
+            let mut out = [[S::ZERO; D]; D];
+            for (o, x) in out.iter_mut().flatten().zip(m.iter().flatten()) {
+                *o = S::from_f64(*x).ok_or(unrepresentable)?;
+            }
+            Ok(out)
+        };
+        let g = matrix::transpose(&inv).map(|row| row.map(|x| volume * x));
+        Ok(Self { nodes: ids, dm_inv: to_s(&inv)?, g: to_s(&g)?, volume: S::from_f64(volume).ok_or(unrepresentable)? })
+    }
+
+    /// The element's particles.
+    #[must_use]
+    pub fn nodes(&self) -> &[u32] {
+        self.nodes.get(..D + 1).unwrap_or(&[])
+    }
+
+    /// The rest area (triangle) or volume (tetrahedron) `W`.
+    #[must_use]
+    pub const fn volume(&self) -> S {
+        self.volume
+    }
+
+    /// Particle `k` of the element as an index.
+    fn node(&self, k: usize) -> usize {
+        usize::try_from(self.nodes.get(k).copied().unwrap_or(u32::MAX)).unwrap_or(usize::MAX)
+    }
+
+    /// `Ds Dm^-1` for the particle vectors `of` (positions: `F`; velocities: its rate).
+    fn gradient(&self, of: &[[S; D]]) -> Result<Option<Matrix<S, D>>, StepError> {
+        let origin = read(of, self.node(0))?;
+        let mut ds = [[S::ZERO; D]; D];
+        for k in 0..D {
+            let Some(column) = sub(read(of, self.node(k + 1))?, origin) else { return Ok(None) };
+            for (row, c) in ds.iter_mut().zip(column) {
+                if let Some(o) = row.get_mut(k) {
+                    *o = c;
+                }
+            }
+        }
+        Ok(matrix::mul(&ds, &self.dm_inv))
+    }
+
+    /// Adds `-P G` to the nodes: column `k` to node `k + 1`, minus their sum to node 0.
+    fn scatter(&self, p: &Matrix<S, D>, out: &mut [[S; D]]) -> Result<(), StepError> {
+        let e = overflow(self.node(0));
+        let h = matrix::mul(p, &self.g).ok_or(e)?;
+        let mut sum = [S::ZERO; D];
+        for k in 0..D {
+            let mut column = [S::ZERO; D];
+            for (c, row) in column.iter_mut().zip(&h) {
+                *c = row.get(k).copied().unwrap_or(S::ZERO);
+            }
+            sum = add(sum, column).ok_or(e)?;
+            let n = self.node(k + 1);
+            let o = slot(out, n)?;
+            *o = sub(*o, column).ok_or(overflow(n))?;
+        }
+        let o = slot(out, self.node(0))?;
+        *o = add(*o, sum).ok_or(e)?;
+        Ok(())
+    }
+
+    /// The largest 1-norm of the shape-function gradients' rows, per node: `|grad N_k|_1`,
+    /// from `Dm^-1` (row `k - 1` for `k >= 1`, minus their sum for node 0).
+    fn gradient_norms(&self) -> Option<[S; 4]> {
+        let mut norms = [S::ZERO; 4];
+        let mut sum = [S::ZERO; D];
+        for (k, row) in self.dm_inv.iter().enumerate() {
+            sum = add(sum, *row)?;
+            if let Some(n) = norms.get_mut(k + 1) {
+                *n = row.iter().try_fold(S::ZERO, |acc, x| acc.checked_add(x.checked_abs()?))?;
+            }
+        }
+        norms[0] = sum.iter().try_fold(S::ZERO, |acc, x| acc.checked_add(x.checked_abs()?))?;
+        Some(norms)
+    }
+}
+
+/// Elastic finite elements of one [`Material`]: a list of [`Simplex`] elements in any storage
+/// (an array, a slice, `heapless::Vec`, `Vec`), as a [`Force`].
+///
+/// Each element adds `-W P(F) Dm^-T` (column `k` to node `k`, minus their sum to node 0), and
+/// with Rayleigh damping `gamma` the stress `P` also has the term `gamma dP(F; Fdot)`,
+/// `Fdot = Ds(v) Dm^-1`: the force `-gamma K v`. The forces of an element sum to zero, so
+/// momentum is conserved. Energy: `W psi(F)` summed. Jacobian products: the exact
+/// `-W dP(F; dF) Dm^-T` with `dF = Ds(w) Dm^-1`, times `cx + gamma cv` (the position
+/// derivative of the damping term is omitted, as for springs' axial damping).
+///
+/// # Examples
+///
+/// ```
+/// use motes::{FiniteElements, Force, Material, Model, Simplex, State};
+/// let rest = [[0.0_f64, 0.0], [1.0, 0.0], [0.0, 1.0]];
+/// let tri = Simplex::new(&[0, 1, 2], &rest)?;
+/// let fem = FiniteElements::new(Material::new(Model::Linear, 1.0, 0.0)?, [tri])?;
+/// // stretch x by 10 %: P = 2 mu e = diag(0.2, 0)
+/// let x = [[0.0, 0.0], [1.1, 0.0], [0.0, 1.0]];
+/// let (v, m) = ([[0.0; 2]; 3], [1.0; 3]);
+/// let mut f = [[0.0; 2]; 3];
+/// fem.accumulate(&State { position: &x, velocity: &v, mass: &m }, &mut f)?;
+/// // W = 1/2: node 1 is pulled back by W * 0.2, node 0 forward
+/// assert!((f[1][0] + 0.1).abs() < 1e-15 && (f[0][0] - 0.1).abs() < 1e-15);
+/// assert_eq!(f[2], [0.0, 0.0]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct FiniteElements<S, const D: usize, L> {
+    material: Material<S>,
+    elements: L,
+}
+
+impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> FiniteElements<S, D, L> {
+    /// The elements `elements` of `material`.
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::InvalidElement`] if `D` is not 2 or 3.
+    pub fn new(material: Material<S>, elements: L) -> Result<Self, ConfigError> {
+        if !(D == 2 || D == 3) {
+            return Err(ConfigError::InvalidElement { element: None });
+        }
+        Ok(Self { material, elements })
+    }
+
+    /// The material.
+    #[must_use]
+    pub const fn material(&self) -> &Material<S> {
+        &self.material
+    }
+
+    /// The elements.
+    #[must_use]
+    pub fn elements(&self) -> &[Simplex<S, D>] {
+        self.elements.as_ref()
+    }
+
+    /// The lumped masses of `density`: every node gets `density W / (D + 1)` of each element it
+    /// belongs to, added to `masses` (each share computed in `f64` and rounded once to `S`).
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::InvalidParameter`] if `density` is negative or not finite and
+    /// [`ConfigError::ParticleOutOfRange`] if a node is not an index of `masses` (both found
+    /// before anything is added); [`ConfigError::Overflow`] if a share or a sum does not fit
+    /// `S`, when `masses` holds part of the sums.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use motes::{FiniteElements, Material, Model, Simplex};
+    /// let rest = [[0.0_f32, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    /// let tris = [Simplex::new(&[0, 1, 2], &rest)?, Simplex::new(&[0, 2, 3], &rest)?];
+    /// let fem = FiniteElements::new(Material::new(Model::Linear, 1.0, 1.0)?, tris)?;
+    /// let mut m = [0.0; 4];
+    /// fem.lumped_masses(6.0, &mut m)?;
+    /// assert_eq!(m, [2.0, 1.0, 2.0, 1.0]); // 6 * 1/2 / 3 per triangle
+    /// # Ok::<(), motes::ConfigError>(())
+    /// ```
+    pub fn lumped_masses(&self, density: f64, masses: &mut [S]) -> Result<(), ConfigError> {
+        if !(density.is_finite() && density >= 0.0) {
+            return Err(ConfigError::InvalidParameter { parameter: Parameter::Mass, index: None });
+        }
+        self.validate(masses.len())?;
+        let nodes = if D == 2 { 3.0 } else { 4.0 };
+        let share = |e: &Simplex<S, D>| S::from_f64(density * e.volume.to_f64() / nodes);
+        for (i, e) in self.elements().iter().enumerate() {
+            let overflow = ConfigError::Overflow { parameter: Parameter::Mass, index: Some(i) };
+            let m = share(e).ok_or(overflow)?;
+            for k in 0..=D {
+                let node = e.node(k);
+                let len = masses.len();
+                let slot = masses.get_mut(node).ok_or(ConfigError::ParticleOutOfRange { particle: node, len })?;
+                *slot = slot.checked_add(m).ok_or(overflow)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks every node against a system of `particles` particles.
+    fn validate(&self, particles: usize) -> Result<(), ConfigError> {
+        for e in self.elements() {
+            for k in 0..=D {
+                let n = e.node(k);
+                if n >= particles {
+                    return Err(ConfigError::ParticleOutOfRange { particle: n, len: particles });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The element's stress for the force: `P(F)`, plus `gamma dP(F; Fdot)` with damping.
+    fn force_stress(&self, e: &Simplex<S, D>, state: &State<'_, S, D>) -> Result<Matrix<S, D>, StepError> {
+        let err = overflow(e.node(0));
+        let f = e.gradient(state.position)?.ok_or(err)?;
+        let mut p = self.material.stress(&f).ok_or(err)?;
+        if self.material.rayleigh != S::ZERO {
+            let rate = e.gradient(state.velocity)?.ok_or(err)?;
+            let dp = self.material.stress_differential(&f, &rate).ok_or(err)?;
+            p = matrix::add(&p, &matrix::scale(self.material.rayleigh, &dp).ok_or(err)?).ok_or(err)?;
+        }
+        Ok(p)
+    }
+}
+
+impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> Force<S, D> for FiniteElements<S, D, L> {
+    fn validate(&self, particles: usize) -> Result<(), ConfigError> {
+        FiniteElements::validate(self, particles)
+    }
+
+    fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+        for e in self.elements() {
+            let p = self.force_stress(e, state)?;
+            e.scatter(&p, force)?;
+        }
+        Ok(())
+    }
+
+    fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
+        let mut total = S::ZERO;
+        for e in self.elements() {
+            let err = overflow(e.node(0));
+            let f = e.gradient(state.position)?.ok_or(err)?;
+            let psi = self.material.linear_energy(&self.material.strain(&f).ok_or(err)?).ok_or(err)?;
+            total = total.checked_add(e.volume.checked_mul(psi).ok_or(err)?).ok_or(err)?;
+        }
+        Ok(total)
+    }
+
+    fn jacobian_product(&self, state: &State<'_, S, D>, product: JacobianProduct<'_, S, D>) -> Result<(), StepError> {
+        let JacobianProduct { cx, cv, w, out } = product;
+        let scale = cx.checked_add(cv.checked_mul(self.material.rayleigh).ok_or(overflow(0))?).ok_or(overflow(0))?;
+        for e in self.elements() {
+            let err = overflow(e.node(0));
+            let f = e.gradient(state.position)?.ok_or(err)?;
+            let dw = e.gradient(w)?.ok_or(err)?;
+            let dp = self.material.stress_differential(&f, &dw).ok_or(err)?;
+            e.scatter(&matrix::scale(scale, &dp).ok_or(err)?, out)?;
+        }
+        Ok(())
+    }
+
+    fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
+        // Block (i, j) of K is W dP applied to w g_j^T, read at g_i: its norm is at most
+        // W c |g_i| |g_j| (c: the material's bound), with |g| <= |g|_1.
+        for e in self.elements() {
+            let err = overflow(e.node(0));
+            let f = e.gradient(state.position)?.ok_or(err)?;
+            let mut c = self.material.stiffness_bound(&f).ok_or(err)?;
+            if derivative == Derivative::Velocity {
+                c = c.checked_mul(self.material.rayleigh).ok_or(err)?;
+            }
+            let norms = e.gradient_norms().ok_or(err)?;
+            let wc = e.volume.checked_mul(c).ok_or(err)?;
+            for i in 0..=D {
+                let mut sum = S::ZERO;
+                for j in 0..=D {
+                    if j == i || read(state.mass, e.node(j))? != S::ZERO {
+                        sum = sum.checked_add(norms.get(j).copied().unwrap_or(S::ZERO)).ok_or(err)?;
+                    }
+                }
+                let value =
+                    wc.checked_mul(norms.get(i).copied().unwrap_or(S::ZERO)).ok_or(err)?.checked_mul(sum).ok_or(err)?;
+                super::add_row(rows, state.mass, e.node(i), value)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn damping_profile(&self) -> Option<DampingProfile> {
+        let stiff = self.material.mu > S::ZERO || self.material.lambda > S::ZERO;
+        if self.elements().is_empty() || !stiff {
+            return None;
+        }
+        let ratio = self.material.rayleigh.to_f64();
+        Some(DampingProfile { min_ratio: ratio, max_ratio: ratio, unpaired: false })
+    }
+}

@@ -1,0 +1,287 @@
+//! Finite elements: patch tests, rotations, Jacobian products against finite differences,
+//! momentum and damping, rest-shape errors.
+
+use crate::common::s;
+use fixed::types::{I8F24, I16F16};
+use motes::{
+    BackwardEuler, ConfigError, DynSystem, FiniteElements, Force, JacobianProduct, Material, Model, Particle, Scalar,
+    Simplex, SolverSettings, State,
+};
+
+/// The seed repository's triangle sheet: `n x n` cells of size `dx`, node `(i, j)` = id
+/// `i (n + 1) + j` at `(i dx, j dx)`, each cell split into `(i,j), (i+1,j), (i+1,j+1)` and
+/// `(i,j), (i+1,j+1), (i,j+1)`.
+fn sheet(n: u32, dx: f64) -> (Vec<[f64; 2]>, Vec<[u32; 3]>) {
+    let id = |i: u32, j: u32| i * (n + 1) + j;
+    let rest = (0..=n).flat_map(|i| (0..=n).map(move |j| [f64::from(i) * dx, f64::from(j) * dx])).collect();
+    let mut tris = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            tris.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            tris.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    (rest, tris)
+}
+
+/// The seed repository's split of the unit cube (corner `cabc` at `(a, b, c)`) into 6 tetrahedra
+/// around the diagonal c000-c111; corner id `4a + 2b + c`.
+fn cube() -> (Vec<[f64; 3]>, Vec<[u32; 4]>) {
+    let rest = (0..8u32).map(|i| [f64::from(i >> 2), f64::from((i >> 1) & 1), f64::from(i & 1)]).collect();
+    let (c000, c001, c010, c011, c100, c101, c110, c111) = (0, 1, 2, 3, 4, 5, 6, 7);
+    let tets = vec![
+        [c000, c100, c110, c111],
+        [c000, c100, c111, c101],
+        [c000, c101, c111, c001],
+        [c000, c111, c011, c001],
+        [c000, c111, c010, c011],
+        [c000, c110, c010, c111],
+    ];
+    (rest, tets)
+}
+
+fn elements<S: Scalar, const D: usize, const V: usize>(rest: &[[f64; D]], cells: &[[u32; V]]) -> Vec<Simplex<S, D>> {
+    let rest: Vec<[S; D]> = rest.iter().map(|p| p.map(s::<S>)).collect();
+    cells.iter().map(|c| Simplex::new(c, &rest).unwrap()).collect()
+}
+
+/// `psi(A)` in f64, written from the formulas: linear `mu e:e + lambda tr(e)^2 / 2` with
+/// `e = sym(A) - I`; St. Venant-Kirchhoff the same of `E = (A^T A - I) / 2`.
+fn psi<const D: usize>(model: Model, mu: f64, lambda: f64, a: [[f64; D]; D]) -> f64 {
+    let mut e = [[0.0; D]; D];
+    for r in 0..D {
+        for c in 0..D {
+            let id = if r == c { 1.0 } else { 0.0 };
+            e[r][c] = match model {
+                Model::Linear => 0.5 * (a[r][c] + a[c][r]) - id,
+                _ => 0.5 * ((0..D).map(|k| a[k][r] * a[k][c]).sum::<f64>() - id),
+            };
+        }
+    }
+    let tr: f64 = (0..D).map(|i| e[i][i]).sum();
+    mu * e.iter().flatten().map(|x| x * x).sum::<f64>() + 0.5 * lambda * tr * tr
+}
+
+fn apply<const D: usize>(a: [[f64; D]; D], p: [f64; D], t: [f64; D]) -> [f64; D] {
+    core::array::from_fn(|r| (0..D).map(|c| a[r][c] * p[c]).sum::<f64>() + t[r])
+}
+
+/// Forces and energy at positions `x` (f64 in, f64 out), zero velocity.
+fn evaluate<S: Scalar, const D: usize>(fem: &impl Force<S, D>, x: &[[f64; D]]) -> (Vec<[f64; D]>, f64) {
+    let x: Vec<[S; D]> = x.iter().map(|p| p.map(s::<S>)).collect();
+    let (v, m) = (vec![[S::ZERO; D]; x.len()], vec![S::ONE; x.len()]);
+    let state = State { position: &x, velocity: &v, mass: &m };
+    let mut f = vec![[S::ZERO; D]; x.len()];
+    fem.accumulate(&state, &mut f).unwrap();
+    (f.iter().map(|p| p.map(Scalar::to_f64)).collect(), fem.potential_energy(&state).unwrap().to_f64())
+}
+
+/// Patch test: an affine deformation `x = A X + t` gives zero net force on the interior nodes
+/// of a 4 x 4 sheet and the energy `W_total psi(A)`, for both models; likewise one cube of 6
+/// tetrahedra has energy `psi(A)` and forces summing to zero. The error comes from rounding:
+/// the rest data once (`Dm^-1`, `W Dm^-T`), then every product of `F`, `P` and `P G`; an
+/// interior node sums 6 triangles' forces of about 4 rounded products each. Measured: interior
+/// forces within 10 LSB in both fixed-point formats (1.5e-4 in Q16.16), energy within 4 LSB;
+/// f32 1e-6, f64 2e-15. Tolerances: 16 LSB, 4e-6, 1e-14.
+fn patch_test<S: Scalar>(tol: f64) {
+    let (mu, lambda) = (1.0, 4.0);
+    let a2 = [[1.1, 0.2], [-0.05, 0.95]];
+    let (rest, tris) = sheet(4, 0.25);
+    let els = elements::<S, 2, 3>(&rest, &tris);
+    let x: Vec<[f64; 2]> = rest.iter().map(|p| apply(a2, *p, [0.5, -0.25])).collect();
+    for model in [Model::Linear, Model::StVenantKirchhoff] {
+        let fem = FiniteElements::new(Material::new(model, s::<S>(mu), s(lambda)).unwrap(), &els[..]).unwrap();
+        let (f, energy) = evaluate::<S, 2>(&fem, &x);
+        let want = 1.0 * psi(model, mu, lambda, a2);
+        assert!((energy - want).abs() <= tol * (1.0 + want), "{} {model:?}: energy {energy} vs {want}", S::NAME);
+        let worst =
+            (1..4).flat_map(|i| (1..4).map(move |j| i * 5 + j)).flat_map(|n| f[n]).fold(0.0_f64, |a, c| a.max(c.abs()));
+        println!(
+            "{} {model:?} 2D: energy error {:e}, largest interior force {worst:e}",
+            S::NAME,
+            (energy - want).abs()
+        );
+        for i in 1..4 {
+            for j in 1..4 {
+                let node = f[i * 5 + j];
+                assert!(node.iter().all(|c| c.abs() <= tol), "{} {model:?}: node ({i},{j}) {node:?}", S::NAME);
+            }
+        }
+        // boundary nodes feel the traction, which is not zero
+        assert!(f[2].iter().any(|c| c.abs() > 100.0 * tol));
+    }
+    let a3 = [[1.05, 0.1, 0.0], [0.0, 0.9, -0.1], [0.05, 0.0, 1.1]];
+    let (rest, tets) = cube();
+    let els = elements::<S, 3, 4>(&rest, &tets);
+    let x: Vec<[f64; 3]> = rest.iter().map(|p| apply(a3, *p, [0.0; 3])).collect();
+    for model in [Model::Linear, Model::StVenantKirchhoff] {
+        let fem = FiniteElements::new(Material::new(model, s::<S>(mu), s(lambda)).unwrap(), &els[..]).unwrap();
+        let (f, energy) = evaluate::<S, 3>(&fem, &x);
+        let want = psi(model, mu, lambda, a3);
+        assert!((energy - want).abs() <= tol * (1.0 + want), "{} {model:?}: energy {energy} vs {want}", S::NAME);
+        println!("{} {model:?} 3D: energy error {:e}", S::NAME, (energy - want).abs());
+        for d in 0..3 {
+            let total: f64 = f.iter().map(|p| p[d]).sum();
+            assert!(total.abs() <= tol, "{} {model:?}: net force {total}", S::NAME);
+        }
+    }
+}
+per_scalar!(patch_test {
+    f64: f64 => 1e-14,
+    f32: f32 => 4e-6,
+    q16_16: I16F16 => 16.0 / 65536.0,
+    q8_24: I8F24 => 16.0 / 16_777_216.0,
+});
+
+/// A rigid rotation by 30 degrees: St. Venant-Kirchhoff gives no force and no energy; the
+/// linear model gives the energy of its strain `e = (cos t - 1) I`, `W (2 mu + 2 lambda)
+/// (cos t - 1)^2` in 2D, and forces. Tolerances as in the patch test.
+fn rigid_rotation<S: Scalar>(tol: f64) {
+    let (mu, lambda) = (1.0, 4.0);
+    let t = 30f64.to_radians();
+    let r = [[t.cos(), -t.sin()], [t.sin(), t.cos()]];
+    let (rest, tris) = sheet(3, 0.25);
+    let els = elements::<S, 2, 3>(&rest, &tris);
+    let x: Vec<[f64; 2]> = rest.iter().map(|p| apply(r, *p, [0.1, 0.2])).collect();
+    let stvk = FiniteElements::new(Material::new(Model::StVenantKirchhoff, s::<S>(mu), s(lambda)).unwrap(), &els[..]);
+    let (f, energy) = evaluate::<S, 2>(&stvk.unwrap(), &x);
+    assert!(energy.abs() <= tol && f.iter().flatten().all(|c| c.abs() <= tol), "{}: {energy} {f:?}", S::NAME);
+    let linear = FiniteElements::new(Material::new(Model::Linear, s::<S>(mu), s(lambda)).unwrap(), &els[..]);
+    let (f, energy) = evaluate::<S, 2>(&linear.unwrap(), &x);
+    let area = 0.75 * 0.75;
+    let want = area * (2.0 * mu + 2.0 * lambda) * (t.cos() - 1.0).powi(2);
+    assert!((energy - want).abs() <= tol, "{}: linear energy {energy} vs {want}", S::NAME);
+    assert!(f.iter().flatten().any(|c| c.abs() > 1e-3), "{}: the linear model's rotation error", S::NAME);
+}
+per_scalar!(rigid_rotation {
+    f64: f64 => 1e-14,
+    f32: f32 => 4e-6,
+    q16_16: I16F16 => 16.0 / 65536.0,
+    q8_24: I8F24 => 16.0 / 16_777_216.0,
+});
+
+/// A random deformation of the sheet and of the cube (f64, fixed linear congruential numbers).
+fn jiggle<const D: usize>(rest: &[[f64; D]], amount: f64, seed: &mut u64) -> Vec<[f64; D]> {
+    let mut next = || {
+        *seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    rest.iter().map(|p| p.map(|c| c + amount * next())).collect()
+}
+
+/// The Jacobian product against central differences of the force, in f64: `df/dx w` for both
+/// models in 2D and 3D, and `df/dv w = -gamma K w` (exact: the force is linear in `v`).
+/// Relative to the product's largest component, within 1e-6 (the differences' truncation
+/// error, `h^2` times third derivatives, with h = 1e-5, is far below it).
+#[test]
+fn jacobian_products_are_the_force_derivatives() {
+    fn check<const D: usize, const V: usize>(rest: &[[f64; D]], cells: &[[u32; V]], seed: u64) {
+        let mut seed = seed;
+        let els = elements::<f64, D, V>(rest, cells);
+        let x = jiggle(rest, 0.1, &mut seed);
+        let v = jiggle(&vec![[0.0; D]; rest.len()], 1.0, &mut seed);
+        let w = jiggle(&vec![[0.0; D]; rest.len()], 1.0, &mut seed);
+        let m = vec![1.0; rest.len()];
+        for model in [Model::Linear, Model::StVenantKirchhoff] {
+            let material = Material::new(model, 1.0, 4.0).unwrap().with_rayleigh(0.25).unwrap();
+            let fem = FiniteElements::new(material, &els[..]).unwrap();
+            let force = |x: &[[f64; D]], v: &[[f64; D]]| {
+                let mut f = vec![[0.0; D]; x.len()];
+                fem.accumulate(&State { position: x, velocity: v, mass: &m }, &mut f).unwrap();
+                f
+            };
+            let h = 1e-5;
+            let shift = |a: &[[f64; D]], by: f64| -> Vec<[f64; D]> {
+                a.iter().zip(&w).map(|(p, q)| core::array::from_fn(|d| p[d] + by * q[d])).collect()
+            };
+            for (cx, cv) in [(1.0, 0.0), (0.0, 1.0)] {
+                let (plus, minus) = if cx == 1.0 {
+                    // the damping force's own position derivative is not in the product: difference
+                    // the elastic force alone
+                    let zero = vec![[0.0; D]; x.len()];
+                    (force(&shift(&x, h), &zero), force(&shift(&x, -h), &zero))
+                } else {
+                    (force(&x, &shift(&v, h)), force(&x, &shift(&v, -h)))
+                };
+                let mut out = vec![[0.0; D]; x.len()];
+                let state = State { position: &x, velocity: &v, mass: &m };
+                fem.jacobian_product(&state, JacobianProduct { cx, cv, w: &w, out: &mut out }).unwrap();
+                let scale = out.iter().flatten().fold(0.0_f64, |a, c| a.max(c.abs()));
+                assert!(scale > 1e-3);
+                for (i, o) in out.iter().enumerate() {
+                    for d in 0..D {
+                        let fd = (plus[i][d] - minus[i][d]) / (2.0 * h);
+                        assert!(
+                            (o[d] - fd).abs() <= 1e-6 * scale,
+                            "{model:?} {D}D ({cx}, {cv}) node {i}: {} vs {fd}",
+                            o[d]
+                        );
+                    }
+                }
+            }
+        }
+    }
+    let (rest, tris) = sheet(3, 0.25);
+    check::<2, 3>(&rest, &tris, 5);
+    let (rest, tets) = cube();
+    check::<3, 4>(&rest, &tets, 9);
+}
+
+/// The element forces sum to zero (momentum), to rounding of the largest force, and Rayleigh
+/// damping makes backward Euler lose energy every step on a deformed, released sheet; the
+/// advisor's bounds and damping profile see the elements.
+#[test]
+fn momentum_and_damping() {
+    let (rest, tris) = sheet(6, 0.25);
+    let els = elements::<f64, 2, 3>(&rest, &tris);
+    let mut seed = 3;
+    let x = jiggle(&rest, 0.05, &mut seed);
+    let material = Material::new(Model::StVenantKirchhoff, 1.0, 4.0).unwrap().with_rayleigh(0.1).unwrap();
+    let fem = FiniteElements::new(material, els.clone()).unwrap();
+    let mut masses = vec![0.0; rest.len()];
+    fem.lumped_masses(100.0, &mut masses).unwrap();
+    // interior nodes: density dx^2, 6 triangles of dx^2 / 2 each a third
+    assert!((masses[7 * 3 + 3] - 100.0 * 0.0625).abs() < 1e-12);
+    assert!((masses.iter().sum::<f64>() - 100.0 * 1.5 * 1.5).abs() < 1e-9);
+    let (f, _) = evaluate::<f64, 2>(&fem, &x);
+    let largest = f.iter().flatten().fold(0.0_f64, |a, c| a.max(c.abs()));
+    for d in 0..2 {
+        assert!(f.iter().map(|p| p[d]).sum::<f64>().abs() <= 1e-14 * largest * f.len() as f64);
+    }
+    let particles: Vec<Particle<f64, 2>> =
+        x.iter().zip(&masses).map(|(p, &m)| Particle::free(*p, [0.0; 2], m).unwrap()).collect();
+    let mut sys = DynSystem::new(&particles, fem).unwrap();
+    let profile = Force::<f64, 2>::damping_profile(sys.forces()).unwrap();
+    assert_eq!((profile.min_ratio, profile.max_ratio, profile.unpaired), (0.1, 0.1, false));
+    let limit = sys.stable_dt::<motes::ForwardEuler>().unwrap();
+    assert!(limit > 0.0 && limit < 1.0, "{limit}");
+    let mut energy = sys.diagnostics().unwrap().total;
+    let start = energy;
+    let mut solver = BackwardEuler::new(SolverSettings::default());
+    for _ in 0..50 {
+        sys.step(&mut solver, 0.05).unwrap();
+        let now = sys.diagnostics().unwrap().total;
+        assert!(now <= energy * (1.0 + 1e-12), "{now} after {energy}");
+        energy = now;
+    }
+    assert!(energy < 0.5 * start, "{start} -> {energy}");
+}
+
+#[test]
+fn rest_shape_errors() {
+    let rest = [[0.0_f32, 0.0], [1.0, 0.0], [0.0, 1.0], [2.0, 0.0]];
+    let invalid = Err(ConfigError::InvalidElement { element: None });
+    assert_eq!(Simplex::new(&[0, 2, 1], &rest), invalid, "clockwise");
+    assert_eq!(Simplex::new(&[0, 1, 3], &rest), invalid, "collinear");
+    assert_eq!(Simplex::new(&[0, 1, 1], &rest), invalid, "repeated node");
+    assert_eq!(Simplex::new(&[0, 1], &rest), invalid, "too few nodes");
+    assert_eq!(Simplex::new(&[0, 1, 7], &rest), Err(ConfigError::ParticleOutOfRange { particle: 7, len: 4 }));
+    let tri = Simplex::new(&[0, 1, 2], &rest).unwrap();
+    let fem = FiniteElements::new(Material::new(Model::Linear, 1.0, 1.0).unwrap(), [tri]).unwrap();
+    assert_eq!(Force::<f32, 2>::validate(&fem, 2), Err(ConfigError::ParticleOutOfRange { particle: 2, len: 2 }));
+    assert!(Material::new(Model::Linear, -1.0_f32, 1.0).is_err());
+    assert!(Material::new(Model::Linear, 1.0_f32, 1.0).unwrap().with_rayleigh(f32::NAN).is_err());
+    let mut m = [0.0_f32; 2];
+    assert!(fem.lumped_masses(1.0, &mut m).is_err());
+    assert_eq!(m, [0.0; 2], "nothing added");
+}
