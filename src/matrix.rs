@@ -127,3 +127,271 @@ pub(crate) fn inverse_f64<const D: usize>(m: &Matrix<f64, D>) -> Option<(f64, Ma
     }
     Some((det, inv))
 }
+
+/// Rotates rows (`left`) or columns of `m` in the plane `(p, q)` by `(c, s)`:
+/// `m_p <- c m_p - s m_q`, `m_q <- s m_p + c m_q` on the rows (`m <- J^T m` with
+/// `J_pp = J_qq = c`, `J_pq = s`, `J_qp = -s`), the same on the columns (`m <- m J`).
+fn rotate<S: Scalar, const D: usize>(
+    m: &mut Matrix<S, D>,
+    (p, q): (usize, usize),
+    (c, s): (S, S),
+    rows: bool,
+) -> Option<()> {
+    for k in 0..D {
+        let (ip, iq) = if rows { ((p, k), (q, k)) } else { ((k, p), (k, q)) };
+        let (a, b) = (at(m, ip.0, ip.1), at(m, iq.0, iq.1));
+        let new_a = c.checked_mul(a)?.checked_sub(s.checked_mul(b)?)?;
+        let new_b = s.checked_mul(a)?.checked_add(c.checked_mul(b)?)?;
+        *m.get_mut(ip.0)?.get_mut(ip.1)? = new_a;
+        *m.get_mut(iq.0)?.get_mut(iq.1)? = new_b;
+    }
+    Some(())
+}
+
+/// `sqrt(a^2 + b^2)`, scaled by the larger magnitude first so that fixed-point squares of
+/// small values keep their precision.
+fn hypot<S: Scalar>(a: S, b: S) -> Option<S> {
+    let (a, b) = (a.checked_abs()?, b.checked_abs()?);
+    let m = if a > b { a } else { b };
+    if m == S::ZERO {
+        return Some(S::ZERO);
+    }
+    let (x, y) = (a.checked_div(m)?, b.checked_div(m)?);
+    m.checked_mul(x.checked_mul(x)?.checked_add(y.checked_mul(y)?)?.checked_sqrt()?)
+}
+
+/// Orthonormal columns from `columns` (Gram-Schmidt on the first `D - 1`; a zero column is
+/// replaced by a unit vector perpendicular to the ones before), the last completing a
+/// rotation (2D: the first turned by 90 degrees; 3D: the cross product of the first two).
+fn orthonormal_frame<S: Scalar, const D: usize>(columns: &[[S; D]; D]) -> Option<[[S; D]; D]> {
+    let mut out = [[S::ZERO; D]; D];
+    for k in 0..D - 1 {
+        let mut c = *columns.get(k)?;
+        for prev in out.get(..k)? {
+            let along = crate::vector::dot(*prev, c)?;
+            c = crate::vector::sub(c, crate::vector::scale(along, *prev)?)?;
+        }
+        let length = norm(&c)?;
+        let unit = if length == S::ZERO {
+            perpendicular(out.get(..k)?)?
+        } else {
+            let mut u = c;
+            for x in &mut u {
+                *x = x.checked_div(length)?;
+            }
+            u
+        };
+        *out.get_mut(k)? = unit;
+    }
+    let (a, b) = (out.first().copied()?, out.get(1).copied()?);
+    let last = match D {
+        2 => [S::ZERO.checked_sub(at_vec(&a, 1))?, at_vec(&a, 0), S::ZERO],
+        _ => cross(&a, &b)?,
+    };
+    let last: [S; D] = core::array::from_fn(|i| last.get(i).copied().unwrap_or(S::ZERO));
+    *out.get_mut(D - 1)? = last;
+    Some(out)
+}
+
+/// Component `i` of `a`, zero outside it.
+fn at_vec<S: Scalar, const D: usize>(a: &[S; D], i: usize) -> S {
+    a.get(i).copied().unwrap_or(S::ZERO)
+}
+
+/// The cross product of the first three components.
+fn cross<S: Scalar, const D: usize>(a: &[S; D], b: &[S; D]) -> Option<[S; 3]> {
+    let (a0, a1, a2) = (at_vec(a, 0), at_vec(a, 1), at_vec(a, 2));
+    let (b0, b1, b2) = (at_vec(b, 0), at_vec(b, 1), at_vec(b, 2));
+    let term = |x: S, y: S, z: S, w: S| x.checked_mul(y)?.checked_sub(z.checked_mul(w)?);
+    Some([term(a1, b2, a2, b1)?, term(a2, b0, a0, b2)?, term(a0, b1, a1, b0)?])
+}
+
+/// The length of `a`, by nested [`hypot`].
+fn norm<S: Scalar, const D: usize>(a: &[S; D]) -> Option<S> {
+    a.iter().try_fold(S::ZERO, |acc, &x| hypot(acc, x))
+}
+
+/// A unit vector perpendicular to the unit vectors `before` (none or one; two are completed
+/// by the cross product instead): a coordinate axis without one, otherwise the axis least
+/// aligned with it, orthogonalised and normalised.
+fn perpendicular<S: Scalar, const D: usize>(before: &[[S; D]]) -> Option<[S; D]> {
+    let axis = |i: usize| -> [S; D] { core::array::from_fn(|k| if k == i { S::ONE } else { S::ZERO }) };
+    let Some(first) = before.first() else { return Some(axis(0)) };
+    let mut least = 0;
+    for i in 1..D {
+        if at_vec(first, i).checked_abs()? < at_vec(first, least).checked_abs()? {
+            least = i;
+        }
+    }
+    let e = axis(least);
+    let c = crate::vector::sub(e, crate::vector::scale(at_vec(first, least), *first)?)?;
+    let length = norm(&c)?;
+    let mut u = c;
+    for x in &mut u {
+        *x = x.checked_div(length)?;
+    }
+    Some(u)
+}
+
+/// The plane pairs of the cyclic sweeps: `(0, 1)` in 2D; `(0, 1), (0, 2), (1, 2)` in 3D.
+const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+
+/// Cyclic Jacobi sweeps that diagonalise a symmetric matrix of size 2 (one sweep, exact up to
+/// rounding) or 3.
+const SWEEPS_3D: usize = 6;
+
+/// The signed singular value decomposition `F = U diag(s) V^T` of a 2 x 2 or 3 x 3 matrix:
+/// `U` and `V` rotations (determinant +1), `s[0] >= s[1] >= |s[D - 1]|`, and a reflection
+/// (`det F < 0`) in the sign of `s[D - 1]`.
+///
+/// Cyclic Jacobi rotations diagonalise `F^T F` (one sweep in 2D, six in 3D: a fixed count,
+/// the same in every scalar); its eigenvectors, sorted by eigenvalue, are orthonormalised
+/// into `V` (Gram-Schmidt, the last column completing a rotation), and the columns of `F V`
+/// likewise into `U`; `s_k = u_k . (F v_k)`. Normalising each frame after the rotations
+/// keeps `U` and `V` orthonormal to the format's rounding (rounded rotations alone drift:
+/// 18 of them put Q16.16 singular values 5e-4 off), and lengths are measured by
+/// [`hypot`], scaled, so that fixed-point squares keep their precision. `None` on overflow
+/// or for another size.
+pub(crate) fn signed_svd<S: Scalar, const D: usize>(f: &Matrix<S, D>) -> Option<(Matrix<S, D>, [S; D], Matrix<S, D>)> {
+    if !(D == 2 || D == 3) {
+        return None;
+    }
+    let two = S::ONE.checked_add(S::ONE)?;
+    let mut a = mul(&transpose(f), f)?;
+    let mut v = [[S::ZERO; D]; D];
+    for (r, row) in v.iter_mut().enumerate() {
+        *row.get_mut(r)? = S::ONE;
+    }
+    let pairs = PAIRS.get(..if D == 2 { 1 } else { 3 })?;
+    for _ in 0..if D == 2 { 1 } else { SWEEPS_3D } {
+        for &(p, q) in pairs {
+            // tan 2 phi = 2 a_pq / (a_qq - a_pp), |phi| <= pi / 4, from its cosine and sine
+            let (h, g) = (at(&a, q, q).checked_sub(at(&a, p, p))?, two.checked_mul(at(&a, p, q))?);
+            if g == S::ZERO {
+                continue;
+            }
+            let r = hypot(h, g)?;
+            let (cos2, sin2) = if h < S::ZERO {
+                (h.checked_neg()?.checked_div(r)?, g.checked_neg()?.checked_div(r)?)
+            } else {
+                (h.checked_div(r)?, g.checked_div(r)?)
+            };
+            let c = S::ONE.checked_add(cos2)?.checked_div(two)?.checked_sqrt()?;
+            let s = sin2.checked_div(two.checked_mul(c)?)?;
+            // a <- J^T a J, v <- v J (J_pp = J_qq = c, J_pq = s, J_qp = -s)
+            rotate(&mut a, (p, q), (c, s), true)?;
+            rotate(&mut a, (p, q), (c, s), false)?;
+            rotate(&mut v, (p, q), (c, s), false)?;
+        }
+    }
+    // The eigenvalues' order, largest first.
+    let mut order = [0, 1, 2];
+    for _ in 0..D {
+        for i in 0..D - 1 {
+            let (x, y) = (*order.get(i)?, *order.get(i + 1)?);
+            if at(&a, x, x) < at(&a, y, y) {
+                order.swap(i, i + 1);
+            }
+        }
+    }
+    // V: the first D - 1 eigenvectors in that order, orthonormalised, and the last one
+    // completing a rotation; then U from the columns of F V the same way, whose lengths
+    // along U are the singular values (the last one signed).
+    let column = |m: &Matrix<S, D>, k: usize| -> [S; D] { core::array::from_fn(|r| at(m, r, k)) };
+    let sorted: [[S; D]; D] = core::array::from_fn(|k| column(&v, order.get(k).copied().unwrap_or(0)));
+    let v_columns = orthonormal_frame(&sorted)?;
+    let fv: [[S; D]; D] = core::array::from_fn(|k| {
+        core::array::from_fn(|r| v_columns.get(k).and_then(|c| crate::vector::dot(*f.get(r)?, *c)).unwrap_or(S::ZERO))
+    });
+    let u_columns = orthonormal_frame(&fv)?;
+    let mut s = [S::ZERO; D];
+    for (o, (uk, bk)) in s.iter_mut().zip(u_columns.iter().zip(&fv)) {
+        *o = crate::vector::dot(*uk, *bk)?;
+    }
+    let u = transpose(&u_columns);
+    let v = transpose(&v_columns);
+    Some((u, s, v))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fixed::types::I16F16;
+
+    #[allow(clippy::cast_precision_loss)] // 53-bit integers, exact in f64
+    fn numbers(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+
+    /// `F = U diag(s) V^T` with `U`, `V` rotations, `s` sorted by magnitude with the sign of
+    /// `det F` in the last, in `S`, within `tol` (entries of `F` below 2 in magnitude).
+    fn check<S: Scalar, const D: usize>(f: &Matrix<f64, D>, tol: f64) -> f64 {
+        let mut worst = 0.0_f64;
+        let fs = f.map(|r| r.map(|x| S::from_f64(x).unwrap()));
+        let (u, s, v) = signed_svd(&fs).unwrap();
+        let wide = |m: &Matrix<S, D>| m.map(|r| r.map(Scalar::to_f64));
+        let (u, s, v) = (wide(&u), s.map(Scalar::to_f64), wide(&v));
+        for (i, row) in f.iter().enumerate() {
+            for (j, x) in row.iter().enumerate() {
+                let rebuilt: f64 = (0..D).map(|k| u[i][k] * s[k] * v[j][k]).sum();
+                worst = worst.max((rebuilt - x).abs());
+                assert!((rebuilt - x).abs() <= tol, "{} {f:?}: ({i}, {j}) {rebuilt} vs {x}", S::NAME);
+                let (uu, vv): (f64, f64) =
+                    ((0..D).map(|k| u[k][i] * u[k][j]).sum(), (0..D).map(|k| v[k][i] * v[k][j]).sum());
+                let id = if i == j { 1.0 } else { 0.0 };
+                assert!((uu - id).abs() <= tol && (vv - id).abs() <= tol, "{} {f:?}: not orthogonal", S::NAME);
+            }
+        }
+        for k in 0..D - 1 {
+            assert!(s[k] + tol >= s[k + 1].abs() && s[k] >= -tol, "{} {f:?}: {s:?}", S::NAME);
+        }
+        let e = |r, c| at(f, r, c);
+        let det = if D == 2 {
+            e(0, 0) * e(1, 1) - e(0, 1) * e(1, 0)
+        } else {
+            e(0, 0) * (e(1, 1) * e(2, 2) - e(1, 2) * e(2, 1)) - e(0, 1) * (e(1, 0) * e(2, 2) - e(1, 2) * e(2, 0))
+                + e(0, 2) * (e(1, 0) * e(2, 1) - e(1, 1) * e(2, 0))
+        };
+        if det.abs() > 10.0 * tol {
+            assert_eq!(s[D - 1] < 0.0, det < 0.0, "{} {f:?}: {s:?}", S::NAME);
+        }
+        worst
+    }
+
+    #[test]
+    fn signed_svd_rebuilds_random_matrices() {
+        let mut seed = 11;
+        let mut worst = [0.0_f64; 6];
+        for case in 0..400 {
+            let f2: Matrix<f64, 2> = core::array::from_fn(|_| core::array::from_fn(|_| numbers(&mut seed)));
+            let f3: Matrix<f64, 3> = core::array::from_fn(|_| core::array::from_fn(|_| numbers(&mut seed)));
+            // every fourth: near a rotation, as elements mostly are
+            let near =
+                |f: f64, i: usize, j: usize| if case % 4 == 0 { 0.05 * f + if i == j { 1.0 } else { 0.0 } } else { f };
+            let f2 = core::array::from_fn(|i| core::array::from_fn(|j| near(f2[i][j], i, j)));
+            let f3 = core::array::from_fn(|i| core::array::from_fn(|j| near(f3[i][j], i, j)));
+            // Measured worst reconstruction errors over these 400 cases: f64 8.9e-16 and
+            // 1.1e-15, f32 4.3e-7 and 5.3e-7, Q16.16 8.3e-5 (5.4 LSB) and 3.1e-4 (20 LSB: 18
+            // rounded rotations of F^T F, whose eigenvectors the rounding moves by about
+            // LSB / gap when two singular values are close); tolerances about 1.3x those.
+            let errors = [
+                check::<f64, 2>(&f2, 1.2e-15),
+                check::<f64, 3>(&f3, 1.5e-15),
+                check::<f32, 2>(&f2, 6e-7),
+                check::<f32, 3>(&f3, 7e-7),
+                check::<I16F16, 2>(&f2, 1.1e-4),
+                check::<I16F16, 3>(&f3, 4e-4),
+            ];
+            for (w, e) in worst.iter_mut().zip(errors) {
+                *w = w.max(e);
+            }
+        }
+        assert!(worst.iter().all(|&w| w > 0.0), "{worst:?}");
+        // exact cases: a reflection, a rank-one matrix, zero, the identity
+        check::<f64, 2>(&[[1.0, 0.0], [0.0, -2.0]], 1e-15);
+        check::<f64, 3>(&[[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 0.0]], 1e-12);
+        check::<f64, 3>(&[[0.0; 3]; 3], 0.0);
+        check::<I16F16, 3>(&[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], 0.0);
+    }
+}

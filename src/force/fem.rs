@@ -19,6 +19,12 @@ pub enum Model {
     /// St. Venant-Kirchhoff: `E = (F^T F - I)/2`, `P = F (2 mu E + lambda tr(E) I)`,
     /// `psi = mu E:E + lambda tr(E)^2 / 2`.
     StVenantKirchhoff,
+    /// Corotated (the seed repository's MembraneStretch3): with the signed singular value
+    /// decomposition `F = U diag(s) V^T` (rotations `U`, `V`; a reflection in the sign of the
+    /// smallest `s`), each `s` optionally clamped from below at the material's threshold,
+    /// `P = U diag(2 mu (s - 1) + lambda sum(s - 1)) V^T`,
+    /// `psi = mu sum (s - 1)^2 + lambda (sum (s - 1))^2 / 2`.
+    Corotated,
 }
 
 /// An elastic material: its model, the Lame parameters `mu` and `lambda`, and the Rayleigh
@@ -40,6 +46,7 @@ pub struct Material<S> {
     mu: S,
     lambda: S,
     rayleigh: S,
+    threshold: Option<S>,
 }
 
 impl<S: Scalar> Material<S> {
@@ -55,7 +62,28 @@ impl<S: Scalar> Material<S> {
             mu: non_negative(mu, Parameter::Stiffness, None)?,
             lambda: non_negative(lambda, Parameter::Stiffness, None)?,
             rayleigh: S::ZERO,
+            threshold: None,
         })
+    }
+
+    /// Sets the lower clamp of the singular values (the corotated model only; the others
+    /// ignore it).
+    ///
+    /// # Errors
+    ///
+    /// [`ConfigError::InvalidParameter`] ([`Parameter::Stiffness`]) if it is not finite.
+    pub fn with_threshold(mut self, threshold: S) -> Result<Self, ConfigError> {
+        if !threshold.is_finite() {
+            return Err(ConfigError::InvalidParameter { parameter: Parameter::Stiffness, index: None });
+        }
+        self.threshold = Some(threshold);
+        Ok(self)
+    }
+
+    /// The lower clamp of the singular values, if any.
+    #[must_use]
+    pub const fn threshold(&self) -> Option<S> {
+        self.threshold
     }
 
     /// Sets the Rayleigh damping coefficient.
@@ -103,32 +131,84 @@ impl<S: Scalar> Material<S> {
         self.mu.checked_mul(matrix::contract(x, x)?)?.checked_add(volumetric)
     }
 
-    /// The strain of the model at `F`: `(F + F^T)/2 - I` or `(F^T F - I)/2`.
+    /// The strain of the linear and St. Venant-Kirchhoff models at `F`: `(F + F^T)/2 - I` or
+    /// `(F^T F - I)/2`.
     fn strain<const D: usize>(&self, f: &Matrix<S, D>) -> Option<Matrix<S, D>> {
         let minus_one = S::ZERO.checked_sub(S::ONE)?;
-        match self.model {
-            Model::Linear => matrix::add_diagonal(&matrix::symmetric_part(f)?, minus_one),
-            Model::StVenantKirchhoff => {
-                let c = matrix::mul(&matrix::transpose(f), f)?;
-                let mut e = matrix::add_diagonal(&c, minus_one)?;
-                for x in e.iter_mut().flatten() {
-                    *x = crate::vector::half(*x)?;
+        if self.model == Model::Linear {
+            return matrix::add_diagonal(&matrix::symmetric_part(f)?, minus_one);
+        }
+        let c = matrix::mul(&matrix::transpose(f), f)?;
+        let mut e = matrix::add_diagonal(&c, minus_one)?;
+        for x in e.iter_mut().flatten() {
+            *x = crate::vector::half(*x)?;
+        }
+        Some(e)
+    }
+
+    /// The corotated model's decomposition at `F`: `U`, the clamped singular values `s`, `V`,
+    /// and the principal stresses `p = 2 mu (s - 1) + lambda sum(s - 1)`.
+    fn principal<const D: usize>(&self, f: &Matrix<S, D>) -> Option<Principal<S, D>> {
+        let (u, mut s, v) = matrix::signed_svd(f)?;
+        if let Some(t) = self.threshold {
+            for x in &mut s {
+                if *x < t {
+                    *x = t;
                 }
-                Some(e)
             }
         }
+        let mut stretch = [S::ZERO; D];
+        let mut sum = S::ZERO;
+        for (o, x) in stretch.iter_mut().zip(s) {
+            *o = x.checked_sub(S::ONE)?;
+            sum = sum.checked_add(*o)?;
+        }
+        let two_mu = self.mu.checked_add(self.mu)?;
+        let volumetric = self.lambda.checked_mul(sum)?;
+        let mut p = [S::ZERO; D];
+        for (o, e) in p.iter_mut().zip(stretch) {
+            *o = two_mu.checked_mul(e)?.checked_add(volumetric)?;
+        }
+        Some(Principal { u, s, v, stretch, sum, p })
+    }
+
+    /// The energy density `psi(F)`.
+    fn energy_density<const D: usize>(&self, f: &Matrix<S, D>) -> Option<S> {
+        if self.model != Model::Corotated {
+            return self.linear_energy(&self.strain(f)?);
+        }
+        let k = self.principal(f)?;
+        let squares = k.stretch.iter().try_fold(S::ZERO, |acc, e| acc.checked_add(e.checked_mul(*e)?))?;
+        let volumetric = crate::vector::half(self.lambda.checked_mul(k.sum.checked_mul(k.sum)?)?)?;
+        self.mu.checked_mul(squares)?.checked_add(volumetric)
     }
 
     /// The stress `P(F)`.
     fn stress<const D: usize>(&self, f: &Matrix<S, D>) -> Option<Matrix<S, D>> {
-        let s = self.linear_stress(&self.strain(f)?)?;
         match self.model {
-            Model::Linear => Some(s),
-            Model::StVenantKirchhoff => matrix::mul(f, &s),
+            Model::Linear => self.linear_stress(&self.strain(f)?),
+            Model::StVenantKirchhoff => matrix::mul(f, &self.linear_stress(&self.strain(f)?)?),
+            Model::Corotated => {
+                let k = self.principal(f)?;
+                let mut scaled = k.u;
+                for row in &mut scaled {
+                    for (x, p) in row.iter_mut().zip(k.p) {
+                        *x = x.checked_mul(p)?;
+                    }
+                }
+                matrix::mul(&scaled, &matrix::transpose(&k.v))
+            }
         }
     }
 
-    /// The stress differential `dP(F; dF)`.
+    /// The stress differential `dP(F; dF)`. Exact for the linear and St. Venant-Kirchhoff
+    /// models; for the corotated one, in the frame of the decomposition (`G = U^T dF V`):
+    /// `dP^_ii = 2 mu G_ii + lambda tr(G)`, and for each pair `i != j` the symmetric part of
+    /// `(G_ij, G_ji)` scaled by `2 mu`, the antisymmetric part by
+    /// `max(p_i + p_j, 0) / max(s_i + s_j, 1e-4)`: the exact derivative where
+    /// `p_i + p_j >= 0` and `s_i + s_j >= 1e-4`, clamped there so that the stiffness stays
+    /// positive semi-definite (the seed repository's fix, which adds 1e-4 to every
+    /// denominator instead).
     fn stress_differential<const D: usize>(&self, f: &Matrix<S, D>, df: &Matrix<S, D>) -> Option<Matrix<S, D>> {
         match self.model {
             Model::Linear => self.linear_stress(&matrix::symmetric_part(df)?),
@@ -138,15 +218,42 @@ impl<S: Scalar> Material<S> {
                 let de = matrix::symmetric_part(&matrix::mul(&matrix::transpose(f), df)?)?;
                 matrix::add(&matrix::mul(df, &s)?, &matrix::mul(f, &self.linear_stress(&de)?)?)
             }
+            Model::Corotated => {
+                let k = self.principal(f)?;
+                let g = matrix::mul(&matrix::mul(&matrix::transpose(&k.u), df)?, &k.v)?;
+                let two_mu = self.mu.checked_add(self.mu)?;
+                let volumetric = self.lambda.checked_mul(matrix::trace(&g)?)?;
+                let mut dp = [[S::ZERO; D]; D];
+                for i in 0..D {
+                    for j in 0..D {
+                        let gij = g.get(i)?.get(j)?;
+                        let value = if i == j {
+                            two_mu.checked_mul(*gij)?.checked_add(volumetric)?
+                        } else {
+                            let gji = g.get(j)?.get(i)?;
+                            let twist = k.twist(i, j)?;
+                            // symmetric part (g_ij + g_ji)/2, antisymmetric (g_ij - g_ji)/2
+                            let sym = crate::vector::half(gij.checked_add(*gji)?)?;
+                            let anti = crate::vector::half(gij.checked_sub(*gji)?)?;
+                            two_mu.checked_mul(sym)?.checked_add(twist.checked_mul(anti)?)?
+                        };
+                        *dp.get_mut(i)?.get_mut(j)? = value;
+                    }
+                }
+                matrix::mul(&matrix::mul(&k.u, &dp)?, &matrix::transpose(&k.v))
+            }
         }
     }
 
-    /// A bound on the spectral norm of `dF -> dP(F; dF)` for rank-one `dF`, for the advisor:
-    /// `2 mu + lambda` for the linear model; `|S|_inf + (2 mu + D lambda) |F|_F^2` for St.
-    /// Venant-Kirchhoff (`|S|_inf` the largest absolute row sum of `S = 2 mu E + lambda tr(E)
-    /// I`, at least its spectral norm as `S` is symmetric).
+    /// A bound on the spectral norm of `dF -> dP(F; dF)`, for the advisor: `2 mu + lambda` for
+    /// the linear model (rank-one `dF`, as the element's blocks are); `|S|_inf + (2 mu +
+    /// D lambda) |F|_F^2` for St. Venant-Kirchhoff (`|S|_inf` the largest absolute row sum of
+    /// `S = 2 mu E + lambda tr(E) I`, at least its spectral norm as `S` is symmetric);
+    /// `2 mu + D lambda` plus the largest twist coefficient for the corotated model.
     fn stiffness_bound<const D: usize>(&self, f: &Matrix<S, D>) -> Option<S> {
         let two_mu = self.mu.checked_add(self.mu)?;
+        let d = S::from_f64(if D == 2 { 2.0 } else { 3.0 })?;
+        let c = two_mu.checked_add(d.checked_mul(self.lambda)?)?;
         match self.model {
             Model::Linear => two_mu.checked_add(self.lambda),
             Model::StVenantKirchhoff => {
@@ -156,11 +263,47 @@ impl<S: Scalar> Material<S> {
                     let sum = row.iter().try_fold(S::ZERO, |acc, x| acc.checked_add(x.checked_abs()?))?;
                     row_sum = if sum > row_sum { sum } else { row_sum };
                 }
-                let d = S::from_f64(if D == 2 { 2.0 } else { 3.0 })?;
-                let c = two_mu.checked_add(d.checked_mul(self.lambda)?)?;
                 row_sum.checked_add(c.checked_mul(matrix::contract(f, f)?)?)
             }
+            Model::Corotated => {
+                let k = self.principal(f)?;
+                let mut twist = S::ZERO;
+                for i in 0..D {
+                    for j in i + 1..D {
+                        let t = k.twist(i, j)?;
+                        twist = if t > twist { t } else { twist };
+                    }
+                }
+                c.checked_add(twist)
+            }
         }
+    }
+}
+
+/// The corotated model's decomposition of one `F` ([`Material::principal`]).
+struct Principal<S, const D: usize> {
+    u: Matrix<S, D>,
+    s: [S; D],
+    v: Matrix<S, D>,
+    /// `s - 1`.
+    stretch: [S; D],
+    /// `sum(s - 1)`.
+    sum: S,
+    /// The principal stresses.
+    p: [S; D],
+}
+
+impl<S: Scalar, const D: usize> Principal<S, D> {
+    /// `max(p_i + p_j, 0) / max(s_i + s_j, 1e-4)`, the clamped coefficient of the rotation
+    /// between axes `i` and `j`.
+    fn twist(&self, i: usize, j: usize) -> Option<S> {
+        let num = self.p.get(i)?.checked_add(*self.p.get(j)?)?;
+        if num <= S::ZERO {
+            return Some(S::ZERO);
+        }
+        let floor = S::from_f64(1e-4).filter(|f| *f > S::ZERO).unwrap_or(S::EPSILON);
+        let den = self.s.get(i)?.checked_add(*self.s.get(j)?)?;
+        num.checked_div(if den < floor { floor } else { den })
     }
 }
 
@@ -462,7 +605,7 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> Force<S, D> for Finit
         for e in self.elements() {
             let err = overflow(e.node(0));
             let f = e.gradient(state.position)?.ok_or(err)?;
-            let psi = self.material.linear_energy(&self.material.strain(&f).ok_or(err)?).ok_or(err)?;
+            let psi = self.material.energy_density(&f).ok_or(err)?;
             total = total.checked_add(e.volume.checked_mul(psi).ok_or(err)?).ok_or(err)?;
         }
         Ok(total)

@@ -48,6 +48,11 @@ fn elements<S: Scalar, const D: usize, const V: usize>(rest: &[[f64; D]], cells:
 /// `psi(A)` in f64, written from the formulas: linear `mu e:e + lambda tr(e)^2 / 2` with
 /// `e = sym(A) - I`; St. Venant-Kirchhoff the same of `E = (A^T A - I) / 2`.
 fn psi<const D: usize>(model: Model, mu: f64, lambda: f64, a: [[f64; D]; D]) -> f64 {
+    if model == Model::Corotated {
+        let stretch: Vec<f64> = singular_values(a).iter().map(|s| s - 1.0).collect();
+        let sum: f64 = stretch.iter().sum();
+        return mu * stretch.iter().map(|e| e * e).sum::<f64>() + 0.5 * lambda * sum * sum;
+    }
     let mut e = [[0.0; D]; D];
     for r in 0..D {
         for c in 0..D {
@@ -60,6 +65,29 @@ fn psi<const D: usize>(model: Model, mu: f64, lambda: f64, a: [[f64; D]; D]) -> 
     }
     let tr: f64 = (0..D).map(|i| e[i][i]).sum();
     mu * e.iter().flatten().map(|x| x * x).sum::<f64>() + 0.5 * lambda * tr * tr
+}
+
+/// The singular values of `a` (positive determinant) from the eigenvalues of `a^T a` in
+/// closed form: the quadratic formula in 2D, the trigonometric solution of the cubic in 3D.
+fn singular_values<const D: usize>(a: [[f64; D]; D]) -> Vec<f64> {
+    let c: Vec<Vec<f64>> = (0..D).map(|r| (0..D).map(|k| (0..D).map(|i| a[i][r] * a[i][k]).sum()).collect()).collect();
+    let eig = if D == 2 {
+        let (m, d) = ((c[0][0] + c[1][1]) / 2.0, ((c[0][0] - c[1][1]) / 2.0).hypot(c[0][1]));
+        vec![m + d, m - d]
+    } else {
+        let q = (c[0][0] + c[1][1] + c[2][2]) / 3.0;
+        let p1 = c[0][1].powi(2) + c[0][2].powi(2) + c[1][2].powi(2);
+        let p2 = (0..3).map(|i| (c[i][i] - q).powi(2)).sum::<f64>() + 2.0 * p1;
+        let p = (p2 / 6.0).sqrt();
+        let b: Vec<Vec<f64>> =
+            (0..3).map(|i| (0..3).map(|j| (c[i][j] - if i == j { q } else { 0.0 }) / p).collect()).collect();
+        let det = b[0][0] * (b[1][1] * b[2][2] - b[1][2] * b[2][1]) - b[0][1] * (b[1][0] * b[2][2] - b[1][2] * b[2][0])
+            + b[0][2] * (b[1][0] * b[2][1] - b[1][1] * b[2][0]);
+        let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+        let (e1, e3) = (q + 2.0 * p * phi.cos(), q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos());
+        vec![e1, 3.0 * q - e1 - e3, e3]
+    };
+    eig.iter().map(|e| e.sqrt()).collect()
 }
 
 fn apply<const D: usize>(a: [[f64; D]; D], p: [f64; D], t: [f64; D]) -> [f64; D] {
@@ -89,7 +117,7 @@ fn patch_test<S: Scalar>(tol: f64) {
     let (rest, tris) = sheet(4, 0.25);
     let els = elements::<S, 2, 3>(&rest, &tris);
     let x: Vec<[f64; 2]> = rest.iter().map(|p| apply(a2, *p, [0.5, -0.25])).collect();
-    for model in [Model::Linear, Model::StVenantKirchhoff] {
+    for model in [Model::Linear, Model::StVenantKirchhoff, Model::Corotated] {
         let fem = FiniteElements::new(Material::new(model, s::<S>(mu), s(lambda)).unwrap(), &els[..]).unwrap();
         let (f, energy) = evaluate::<S, 2>(&fem, &x);
         let want = 1.0 * psi(model, mu, lambda, a2);
@@ -114,7 +142,7 @@ fn patch_test<S: Scalar>(tol: f64) {
     let (rest, tets) = cube();
     let els = elements::<S, 3, 4>(&rest, &tets);
     let x: Vec<[f64; 3]> = rest.iter().map(|p| apply(a3, *p, [0.0; 3])).collect();
-    for model in [Model::Linear, Model::StVenantKirchhoff] {
+    for model in [Model::Linear, Model::StVenantKirchhoff, Model::Corotated] {
         let fem = FiniteElements::new(Material::new(model, s::<S>(mu), s(lambda)).unwrap(), &els[..]).unwrap();
         let (f, energy) = evaluate::<S, 3>(&fem, &x);
         let want = psi(model, mu, lambda, a3);
@@ -133,7 +161,8 @@ per_scalar!(patch_test {
     q8_24: I8F24 => 16.0 / 16_777_216.0,
 });
 
-/// A rigid rotation by 30 degrees: St. Venant-Kirchhoff gives no force and no energy; the
+/// A rigid rotation by 30 degrees: St. Venant-Kirchhoff and corotated give no force and no
+/// energy; the
 /// linear model gives the energy of its strain `e = (cos t - 1) I`, `W (2 mu + 2 lambda)
 /// (cos t - 1)^2` in 2D, and forces. Tolerances as in the patch test.
 fn rigid_rotation<S: Scalar>(tol: f64) {
@@ -143,9 +172,13 @@ fn rigid_rotation<S: Scalar>(tol: f64) {
     let (rest, tris) = sheet(3, 0.25);
     let els = elements::<S, 2, 3>(&rest, &tris);
     let x: Vec<[f64; 2]> = rest.iter().map(|p| apply(r, *p, [0.1, 0.2])).collect();
-    let stvk = FiniteElements::new(Material::new(Model::StVenantKirchhoff, s::<S>(mu), s(lambda)).unwrap(), &els[..]);
-    let (f, energy) = evaluate::<S, 2>(&stvk.unwrap(), &x);
-    assert!(energy.abs() <= tol && f.iter().flatten().all(|c| c.abs() <= tol), "{}: {energy} {f:?}", S::NAME);
+    for model in [Model::StVenantKirchhoff, Model::Corotated] {
+        let fem = FiniteElements::new(Material::new(model, s::<S>(mu), s(lambda)).unwrap(), &els[..]);
+        let (f, energy) = evaluate::<S, 2>(&fem.unwrap(), &x);
+        let worst = f.iter().flatten().fold(0.0_f64, |a, c| a.max(c.abs()));
+        println!("{} {model:?} rotated: energy {energy:e}, largest force {worst:e}", S::NAME);
+        assert!(energy.abs() <= tol && worst <= tol, "{} {model:?}: {energy} {f:?}", S::NAME);
+    }
     let linear = FiniteElements::new(Material::new(Model::Linear, s::<S>(mu), s(lambda)).unwrap(), &els[..]);
     let (f, energy) = evaluate::<S, 2>(&linear.unwrap(), &x);
     let area = 0.75 * 0.75;
@@ -182,7 +215,10 @@ fn jacobian_products_are_the_force_derivatives() {
         let v = jiggle(&vec![[0.0; D]; rest.len()], 1.0, &mut seed);
         let w = jiggle(&vec![[0.0; D]; rest.len()], 1.0, &mut seed);
         let m = vec![1.0; rest.len()];
-        for model in [Model::Linear, Model::StVenantKirchhoff] {
+        // stretched by 1.3 and jiggled: every corotated clamp inactive, so its product is exact
+        let stretched: Vec<[f64; D]> = x.iter().map(|p| p.map(|c| 1.3 * c)).collect();
+        for model in [Model::Linear, Model::StVenantKirchhoff, Model::Corotated] {
+            let x = if model == Model::Corotated { stretched.clone() } else { x.clone() };
             let material = Material::new(model, 1.0, 4.0).unwrap().with_rayleigh(0.25).unwrap();
             let fem = FiniteElements::new(material, &els[..]).unwrap();
             let force = |x: &[[f64; D]], v: &[[f64; D]]| {
@@ -225,6 +261,32 @@ fn jacobian_products_are_the_force_derivatives() {
     check::<2, 3>(&rest, &tris, 5);
     let (rest, tets) = cube();
     check::<3, 4>(&rest, &tets, 9);
+}
+
+/// The corotated stiffness stays positive semi-definite where the exact one is not: compressed
+/// to 0.6 and jiggled (some elements inverted), `w . (df/dx) w <= 0` for random `w`.
+#[test]
+fn corotated_stiffness_is_positive_semi_definite() {
+    fn check<const D: usize, const V: usize>(rest: &[[f64; D]], cells: &[[u32; V]], seed: u64) {
+        let mut seed = seed;
+        let els = elements::<f64, D, V>(rest, cells);
+        let x: Vec<[f64; D]> = jiggle(rest, 0.3, &mut seed).iter().map(|p| p.map(|c| 0.6 * c)).collect();
+        let m = vec![1.0; rest.len()];
+        let fem = FiniteElements::new(Material::new(Model::Corotated, 1.0, 4.0).unwrap(), &els[..]).unwrap();
+        let v = vec![[0.0; D]; rest.len()];
+        for _ in 0..50 {
+            let w = jiggle(&vec![[0.0; D]; rest.len()], 1.0, &mut seed);
+            let mut out = vec![[0.0; D]; rest.len()];
+            let state = State { position: &x, velocity: &v, mass: &m };
+            fem.jacobian_product(&state, JacobianProduct { cx: 1.0, cv: 0.0, w: &w, out: &mut out }).unwrap();
+            let quadratic: f64 = w.iter().zip(&out).map(|(a, b)| (0..D).map(|d| a[d] * b[d]).sum::<f64>()).sum();
+            assert!(quadratic <= 1e-12, "{D}D: w.(df/dx)w = {quadratic}");
+        }
+    }
+    let (rest, tris) = sheet(3, 0.25);
+    check::<2, 3>(&rest, &tris, 15);
+    let (rest, tets) = cube();
+    check::<3, 4>(&rest, &tets, 19);
 }
 
 /// The element forces sum to zero (momentum), to rounding of the largest force, and Rayleigh
