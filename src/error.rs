@@ -192,6 +192,11 @@ pub enum StepError {
     },
     /// The time step exceeds the limit of a [`Guarded`](crate::Guarded) integrator.
     TimeStepTooLarge,
+    /// A finite element whose model needs `det F > 0` (neo-Hookean) is inverted or flat.
+    InvertedElement {
+        /// The element's index in its list.
+        element: usize,
+    },
     /// An implicit integrator's Newton iteration did not reach its tolerance within its cap.
     NotConverged {
         /// Newton iterations done.
@@ -217,6 +222,9 @@ impl fmt::Display for StepError {
             Self::Overflow { particle: None } => f.write_str("fixed-point overflow"),
             Self::ParticleOutOfRange { particle } => write!(f, "force refers to missing particle {particle}"),
             Self::TimeStepTooLarge => f.write_str("time step above the integrator's stability limit"),
+            Self::InvertedElement { element } => {
+                write!(f, "finite element {element} is inverted (det F <= 0), which its model cannot take")
+            }
             Self::NotConverged { iterations } => {
                 write!(f, "implicit solve did not converge in {iterations} Newton iterations")
             }

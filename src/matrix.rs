@@ -92,37 +92,50 @@ pub(crate) fn symmetric_part<S: Scalar, const D: usize>(a: &Matrix<S, D>) -> Opt
     Some(out)
 }
 
-/// The determinant and inverse of an `f64` matrix of size 1, 2 or 3 (cofactors over the
-/// determinant); `None` for another size, a zero or non-finite determinant.
-pub(crate) fn inverse_f64<const D: usize>(m: &Matrix<f64, D>) -> Option<(f64, Matrix<f64, D>)> {
+/// The determinant of a matrix of size 1, 2 or 3 (cofactor expansion along the first row);
+/// `None` for another size or on overflow.
+pub(crate) fn determinant<S: Scalar, const D: usize>(m: &Matrix<S, D>) -> Option<S> {
     let e = |r: usize, c: usize| at(m, r, c);
-    let mut inv = [[0.0; D]; D];
-    let det = match D {
-        1 => e(0, 0),
-        2 => e(0, 0) * e(1, 1) - e(0, 1) * e(1, 0),
-        3 => {
-            e(0, 0) * (e(1, 1) * e(2, 2) - e(1, 2) * e(2, 1)) - e(0, 1) * (e(1, 0) * e(2, 2) - e(1, 2) * e(2, 0))
-                + e(0, 2) * (e(1, 0) * e(2, 1) - e(1, 1) * e(2, 0))
-        }
-        _ => return None,
+    let minor = |r0: usize, r1: usize, c0: usize, c1: usize| {
+        e(r0, c0).checked_mul(e(r1, c1))?.checked_sub(e(r0, c1).checked_mul(e(r1, c0))?)
     };
-    if det == 0.0 || !det.is_finite() {
+    match D {
+        1 => Some(e(0, 0)),
+        2 => minor(0, 1, 0, 1),
+        3 => e(0, 0)
+            .checked_mul(minor(1, 2, 1, 2)?)?
+            .checked_sub(e(0, 1).checked_mul(minor(1, 2, 0, 2)?)?)?
+            .checked_add(e(0, 2).checked_mul(minor(1, 2, 0, 1)?)?),
+        _ => None,
+    }
+}
+
+/// The determinant and inverse of a matrix of size 1, 2 or 3 (cofactors over the
+/// determinant); `None` for another size, a zero determinant or on overflow.
+pub(crate) fn inverse<S: Scalar, const D: usize>(m: &Matrix<S, D>) -> Option<(S, Matrix<S, D>)> {
+    let det = determinant(m)?;
+    if det == S::ZERO {
         return None;
     }
+    let e = |r: usize, c: usize| at(m, r, c);
+    let mut inv = [[S::ZERO; D]; D];
     for (r, row) in inv.iter_mut().enumerate() {
         for (c, o) in row.iter_mut().enumerate() {
             // inverse (r, c) = cofactor (c, r) / det
             let cofactor = match D {
-                1 => 1.0,
-                2 => [[e(1, 1), -e(1, 0)], [-e(0, 1), e(0, 0)]][c][r],
+                1 => S::ONE,
+                2 => {
+                    let value = e(1 - c, 1 - r);
+                    if r == c { value } else { value.checked_neg()? }
+                }
                 _ => {
-                    let (r0, r1) = ([1, 0, 0][c], [2, 2, 1][c]);
-                    let (c0, c1) = ([1, 0, 0][r], [2, 2, 1][r]);
-                    let minor = e(r0, c0) * e(r1, c1) - e(r0, c1) * e(r1, c0);
-                    if (r + c) % 2 == 0 { minor } else { -minor }
+                    let (r0, r1) = ([1, 0, 0].get(c).copied()?, [2, 2, 1].get(c).copied()?);
+                    let (c0, c1) = ([1, 0, 0].get(r).copied()?, [2, 2, 1].get(r).copied()?);
+                    let minor = e(r0, c0).checked_mul(e(r1, c1))?.checked_sub(e(r0, c1).checked_mul(e(r1, c0))?)?;
+                    if (r + c) % 2 == 0 { minor } else { minor.checked_neg()? }
                 }
             };
-            *o = cofactor / det;
+            *o = cofactor.checked_div(det)?;
         }
     }
     Some((det, inv))
@@ -357,6 +370,31 @@ mod tests {
             assert_eq!(s[D - 1] < 0.0, det < 0.0, "{} {f:?}: {s:?}", S::NAME);
         }
         worst
+    }
+
+    /// `m m^-1 = I` within `1e-14` relative to how close `m` is to singular (`|det|`).
+    fn check_inverse<const D: usize>(m: &Matrix<f64, D>) {
+        let Some((det, inv)) = inverse(m) else { return };
+        let tol = 1e-14 / det.abs().min(1.0);
+        for (r, row) in mul(m, &inv).unwrap().iter().enumerate() {
+            for (c, x) in row.iter().enumerate() {
+                let id = if r == c { 1.0 } else { 0.0 };
+                assert!((x - id).abs() <= tol, "{m:?}: {x} at ({r}, {c})");
+            }
+        }
+    }
+
+    #[test]
+    fn inverse_times_matrix_is_the_identity() {
+        let mut seed = 5;
+        for _ in 0..200 {
+            let m2: Matrix<f64, 2> = core::array::from_fn(|_| core::array::from_fn(|_| numbers(&mut seed)));
+            let m3: Matrix<f64, 3> = core::array::from_fn(|_| core::array::from_fn(|_| numbers(&mut seed)));
+            check_inverse(&m2);
+            check_inverse(&m3);
+        }
+        assert_eq!(inverse(&[[1.0, 2.0], [2.0, 4.0]]), None);
+        assert_eq!(determinant(&[[2.0, 0.0, 0.0], [0.0, 3.0, 0.0], [1.0, 1.0, 0.5]]), Some(3.0));
     }
 
     #[test]

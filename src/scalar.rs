@@ -88,6 +88,54 @@ pub trait Scalar:
     /// `false` for infinities and NaN; always `true` for fixed-point.
     fn is_finite(self) -> bool;
 
+    /// Natural logarithm; `None` for zero or negative input, or on fixed-point overflow.
+    /// Floats: `libm`'s `logf` / `log` (within 1 ulp). The default, used by fixed point:
+    /// `x = 2^k m` with `m` in `[1/sqrt 2, sqrt 2]` (exact doublings, rounded halvings), then
+    /// `ln m = 2 atanh(z)`, `z = (m - 1)/(m + 1)`, `|z| <= 0.172`, by its series to `z^11`
+    /// (truncation below `1.3e-10`), plus `k ln 2`: in Q16.16 and Q8.24 within 2 LSB on
+    /// `[0.5, 2]`, plus half an LSB of `ln 2` per halving or doubling outside it.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use fixed::types::I16F16;
+    /// use motes::Scalar;
+    /// let x = I16F16::lit("1.5").checked_ln().unwrap();
+    /// assert!((x.to_f64() - 1.5_f64.ln()).abs() <= 2.0 / 65536.0);
+    /// assert_eq!(Scalar::checked_ln(0.0_f32), None);
+    /// ```
+    fn checked_ln(self) -> Option<Self> {
+        if self <= Self::ZERO {
+            return None;
+        }
+        let two = Self::ONE.checked_add(Self::ONE)?;
+        let (high, low) =
+            (Self::from_f64(core::f64::consts::SQRT_2)?, Self::from_f64(core::f64::consts::FRAC_1_SQRT_2)?);
+        let (mut m, mut k) = (self, Self::ZERO);
+        // at most 128 halvings or doublings: enough for every format with up to 64 bits
+        for _ in 0..128 {
+            if m > high {
+                m = m.checked_div(two)?;
+                k = k.checked_add(Self::ONE)?;
+            } else if m < low {
+                m = m.checked_mul(two)?;
+                k = k.checked_sub(Self::ONE)?;
+            } else {
+                break;
+            }
+        }
+        // ln m = w (1 + z^2/3 + z^4/5 + ...), w = 2z, by Horner: every rounding after the
+        // first is scaled down by z^2 <= 0.03
+        let w = m.checked_sub(Self::ONE)?.checked_mul(two)?.checked_div(m.checked_add(Self::ONE)?)?;
+        let z2 = w.checked_mul(w)?.checked_div(two.checked_mul(two)?)?;
+        let mut series = Self::ZERO;
+        for n in [11.0, 9.0, 7.0, 5.0, 3.0] {
+            series = series.checked_add(Self::from_f64(1.0 / n)?)?.checked_mul(z2)?;
+        }
+        let ln2 = Self::from_f64(core::f64::consts::LN_2)?;
+        w.checked_add(w.checked_mul(series)?)?.checked_add(k.checked_mul(ln2)?)
+    }
+
     /// The value's exponent field as an integer key: a set of values is finite exactly when
     /// the largest key is below [`NON_FINITE_KEY`](Self::NON_FINITE_KEY). A maximum is a
     /// branch-free reduction that vectorises well (two integer operations a value). Default:
@@ -174,7 +222,7 @@ pub trait Scalar:
 }
 
 macro_rules! impl_float {
-    ($t:ty, $bits:ty, $name:literal, $sqrt:expr) => {
+    ($t:ty, $bits:ty, $name:literal, $sqrt:expr, $ln:expr) => {
         impl Scalar for $t {
             const ZERO: Self = 0.0;
             const ONE: Self = 1.0;
@@ -218,6 +266,10 @@ macro_rules! impl_float {
             fn checked_sqrt(self) -> Option<Self> {
                 if self < 0.0 { None } else { Some($sqrt(self)) }
             }
+            #[inline]
+            fn checked_ln(self) -> Option<Self> {
+                if self > 0.0 { Some($ln(self)) } else { None }
+            }
             #[inline(always)]
             fn is_finite(self) -> bool {
                 // On the exponent bits, not a float comparison: on cores without an FPU a
@@ -251,10 +303,10 @@ macro_rules! impl_float {
 }
 
 #[cfg(not(feature = "micromath"))]
-impl_float!(f32, u32, "f32", libm::sqrtf);
+impl_float!(f32, u32, "f32", libm::sqrtf, libm::logf);
 #[cfg(feature = "micromath")]
-impl_float!(f32, u32, "f32", |x: f32| micromath::F32(x).sqrt().0);
-impl_float!(f64, u64, "f64", libm::sqrt);
+impl_float!(f32, u32, "f32", |x: f32| micromath::F32(x).sqrt().0, libm::logf);
+impl_float!(f64, u64, "f64", libm::sqrt, libm::log);
 
 /// Round-half-to-even fixed-point product of raw bits `a * b >> frac`, `None` if the rounded
 /// result does not fit. Symmetric (`mul(-a, b) == -mul(a, b)`) and unbiased, unlike truncation,
@@ -458,6 +510,35 @@ mod tests {
     use super::*;
     use fixed::types::{I8F24, I16F16};
     use motes_testkit::rng::Xorshift;
+
+    /// The fixed-point logarithm against `f64`'s, in LSB: on `[0.5, 2]` (the stretches of
+    /// elements) within 2 LSB; over the whole positive range within 2 LSB plus half an LSB per
+    /// halving or doubling (`|k|`, the exponent of the range reduction).
+    fn ln_error<S: Scalar>(lsb: f64, max: f64) {
+        let mut worst_near = 0.0_f64;
+        let mut x = lsb;
+        while x < max {
+            let got = S::from_f64(x).unwrap();
+            let exact = got.to_f64().ln();
+            let err = (got.checked_ln().unwrap().to_f64() - exact).abs() / lsb;
+            let k = got.to_f64().log2().round().abs();
+            assert!(err <= 2.0 + 0.5 * k, "{} ln {x}: {err} LSB", S::NAME);
+            if (0.5..=2.0).contains(&x) {
+                worst_near = worst_near.max(err);
+            }
+            x *= 1.001;
+        }
+        assert!(worst_near <= 2.0, "{}: {worst_near} LSB", S::NAME);
+        assert_eq!(S::ZERO.checked_ln(), None);
+    }
+
+    #[test]
+    fn fixed_point_ln_is_accurate() {
+        ln_error::<I16F16>(1.0 / 65536.0, 32767.0);
+        ln_error::<I8F24>(1.0 / 16_777_216.0, 127.0);
+        assert_eq!(Scalar::checked_ln(-1.0_f64), None);
+        assert_eq!(Scalar::checked_ln(1.0_f32), Some(0.0));
+    }
 
     /// Random operands of every magnitude (a random number of the low bits, random sign), from
     /// a xorshift generator started at `seed`.

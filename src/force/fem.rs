@@ -25,6 +25,10 @@ pub enum Model {
     /// `P = U diag(2 mu (s - 1) + lambda sum(s - 1)) V^T`,
     /// `psi = mu sum (s - 1)^2 + lambda (sum (s - 1))^2 / 2`.
     Corotated,
+    /// Neo-Hookean: `P = mu (F - F^-T) + lambda ln(J) F^-T`, `J = det F`,
+    /// `psi = mu (F:F - D)/2 - mu ln J + lambda (ln J)^2 / 2`. An element with `J <= 0` is a
+    /// [`StepError::InvertedElement`]. In fixed point `ln` is [`Scalar::checked_ln`]'s series.
+    NeoHookean,
 }
 
 /// An elastic material: its model, the Lame parameters `mu` and `lambda`, and the Rayleigh
@@ -174,6 +178,13 @@ impl<S: Scalar> Material<S> {
 
     /// The energy density `psi(F)`.
     fn energy_density<const D: usize>(&self, f: &Matrix<S, D>) -> Option<S> {
+        if self.model == Model::NeoHookean {
+            let ln_j = matrix::determinant(f)?.checked_ln()?;
+            let d = S::from_f64(if D == 2 { 2.0 } else { 3.0 })?;
+            let stretch = crate::vector::half(self.mu.checked_mul(matrix::contract(f, f)?.checked_sub(d)?)?)?;
+            let volumetric = crate::vector::half(self.lambda.checked_mul(ln_j.checked_mul(ln_j)?)?)?;
+            return stretch.checked_sub(self.mu.checked_mul(ln_j)?)?.checked_add(volumetric);
+        }
         if self.model != Model::Corotated {
             return self.linear_energy(&self.strain(f)?);
         }
@@ -188,6 +199,12 @@ impl<S: Scalar> Material<S> {
         match self.model {
             Model::Linear => self.linear_stress(&self.strain(f)?),
             Model::StVenantKirchhoff => matrix::mul(f, &self.linear_stress(&self.strain(f)?)?),
+            Model::NeoHookean => {
+                let (j, inv) = matrix::inverse(f)?;
+                let inv_t = matrix::transpose(&inv);
+                let c = self.lambda.checked_mul(j.checked_ln()?)?.checked_sub(self.mu)?;
+                matrix::add(&matrix::scale(self.mu, f)?, &matrix::scale(c, &inv_t)?)
+            }
             Model::Corotated => {
                 let k = self.principal(f)?;
                 let mut scaled = k.u;
@@ -217,6 +234,16 @@ impl<S: Scalar> Material<S> {
                 let s = self.linear_stress(&self.strain(f)?)?;
                 let de = matrix::symmetric_part(&matrix::mul(&matrix::transpose(f), df)?)?;
                 matrix::add(&matrix::mul(df, &s)?, &matrix::mul(f, &self.linear_stress(&de)?)?)
+            }
+            Model::NeoHookean => {
+                // dP = mu dF + (mu - lambda ln J) F^-T dF^T F^-T + lambda tr(F^-1 dF) F^-T
+                let (j, inv) = matrix::inverse(f)?;
+                let inv_t = matrix::transpose(&inv);
+                let c = self.mu.checked_sub(self.lambda.checked_mul(j.checked_ln()?)?)?;
+                let turned = matrix::mul(&matrix::mul(&inv_t, &matrix::transpose(df))?, &inv_t)?;
+                let volumetric = self.lambda.checked_mul(matrix::trace(&matrix::mul(&inv, df)?)?)?;
+                let sum = matrix::add(&matrix::scale(self.mu, df)?, &matrix::scale(c, &turned)?)?;
+                matrix::add(&sum, &matrix::scale(volumetric, &inv_t)?)
             }
             Model::Corotated => {
                 let k = self.principal(f)?;
@@ -249,7 +276,8 @@ impl<S: Scalar> Material<S> {
     /// the linear model (rank-one `dF`, as the element's blocks are); `|S|_inf + (2 mu +
     /// D lambda) |F|_F^2` for St. Venant-Kirchhoff (`|S|_inf` the largest absolute row sum of
     /// `S = 2 mu E + lambda tr(E) I`, at least its spectral norm as `S` is symmetric);
-    /// `2 mu + D lambda` plus the largest twist coefficient for the corotated model.
+    /// `2 mu + D lambda` plus the largest twist coefficient for the corotated model;
+    /// `mu + (|mu - lambda ln J| + lambda) |F^-1|_F^2` for the neo-Hookean one.
     fn stiffness_bound<const D: usize>(&self, f: &Matrix<S, D>) -> Option<S> {
         let two_mu = self.mu.checked_add(self.mu)?;
         let d = S::from_f64(if D == 2 { 2.0 } else { 3.0 })?;
@@ -264,6 +292,12 @@ impl<S: Scalar> Material<S> {
                     row_sum = if sum > row_sum { sum } else { row_sum };
                 }
                 row_sum.checked_add(c.checked_mul(matrix::contract(f, f)?)?)
+            }
+            Model::NeoHookean => {
+                // mu + (|mu - lambda ln J| + lambda) |F^-1|_F^2
+                let (j, inv) = matrix::inverse(f)?;
+                let c = self.mu.checked_sub(self.lambda.checked_mul(j.checked_ln()?)?)?.checked_abs()?;
+                self.mu.checked_add(c.checked_add(self.lambda)?.checked_mul(matrix::contract(&inv, &inv)?)?)
             }
             Model::Corotated => {
                 let k = self.principal(f)?;
@@ -375,8 +409,8 @@ impl<S: Scalar, const D: usize> Simplex<S, D> {
                 }
             }
         }
-        let (det, inv) = matrix::inverse_f64(&dm).ok_or(invalid)?;
-        if det <= 0.0 {
+        let (det, inv) = matrix::inverse(&dm).ok_or(invalid)?;
+        if !(det > 0.0 && det.is_finite()) {
             return Err(invalid);
         }
         let volume = det / if D == 2 { 2.0 } else { 6.0 };
@@ -573,10 +607,21 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> FiniteElements<S, D, 
         Ok(())
     }
 
-    /// The element's stress for the force: `P(F)`, plus `gamma dP(F; Fdot)` with damping.
-    fn force_stress(&self, e: &Simplex<S, D>, state: &State<'_, S, D>) -> Result<Matrix<S, D>, StepError> {
+    /// Element `i`'s deformation gradient `F`; for the neo-Hookean model the error of an
+    /// inverted element (`det F <= 0`).
+    fn deformation(&self, i: usize, e: &Simplex<S, D>, state: &State<'_, S, D>) -> Result<Matrix<S, D>, StepError> {
         let err = overflow(e.node(0));
         let f = e.gradient(state.position)?.ok_or(err)?;
+        if self.material.model == Model::NeoHookean && matrix::determinant(&f).ok_or(err)? <= S::ZERO {
+            return Err(StepError::InvertedElement { element: i });
+        }
+        Ok(f)
+    }
+
+    /// The element's stress for the force: `P(F)`, plus `gamma dP(F; Fdot)` with damping.
+    fn force_stress(&self, i: usize, e: &Simplex<S, D>, state: &State<'_, S, D>) -> Result<Matrix<S, D>, StepError> {
+        let err = overflow(e.node(0));
+        let f = self.deformation(i, e, state)?;
         let mut p = self.material.stress(&f).ok_or(err)?;
         if self.material.rayleigh != S::ZERO {
             let rate = e.gradient(state.velocity)?.ok_or(err)?;
@@ -593,8 +638,8 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> Force<S, D> for Finit
     }
 
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
-        for e in self.elements() {
-            let p = self.force_stress(e, state)?;
+        for (i, e) in self.elements().iter().enumerate() {
+            let p = self.force_stress(i, e, state)?;
             e.scatter(&p, force)?;
         }
         Ok(())
@@ -602,9 +647,9 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> Force<S, D> for Finit
 
     fn potential_energy(&self, state: &State<'_, S, D>) -> Result<S, StepError> {
         let mut total = S::ZERO;
-        for e in self.elements() {
+        for (i, e) in self.elements().iter().enumerate() {
             let err = overflow(e.node(0));
-            let f = e.gradient(state.position)?.ok_or(err)?;
+            let f = self.deformation(i, e, state)?;
             let psi = self.material.energy_density(&f).ok_or(err)?;
             total = total.checked_add(e.volume.checked_mul(psi).ok_or(err)?).ok_or(err)?;
         }
@@ -614,9 +659,9 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> Force<S, D> for Finit
     fn jacobian_product(&self, state: &State<'_, S, D>, product: JacobianProduct<'_, S, D>) -> Result<(), StepError> {
         let JacobianProduct { cx, cv, w, out } = product;
         let scale = cx.checked_add(cv.checked_mul(self.material.rayleigh).ok_or(overflow(0))?).ok_or(overflow(0))?;
-        for e in self.elements() {
+        for (i, e) in self.elements().iter().enumerate() {
             let err = overflow(e.node(0));
-            let f = e.gradient(state.position)?.ok_or(err)?;
+            let f = self.deformation(i, e, state)?;
             let dw = e.gradient(w)?.ok_or(err)?;
             let dp = self.material.stress_differential(&f, &dw).ok_or(err)?;
             e.scatter(&matrix::scale(scale, &dp).ok_or(err)?, out)?;
@@ -627,9 +672,9 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> Force<S, D> for Finit
     fn row_bounds(&self, state: &State<'_, S, D>, derivative: Derivative, rows: &mut [S]) -> Result<(), StepError> {
         // Block (i, j) of K is W dP applied to w g_j^T, read at g_i: its norm is at most
         // W c |g_i| |g_j| (c: the material's bound), with |g| <= |g|_1.
-        for e in self.elements() {
+        for (i, e) in self.elements().iter().enumerate() {
             let err = overflow(e.node(0));
-            let f = e.gradient(state.position)?.ok_or(err)?;
+            let f = self.deformation(i, e, state)?;
             let mut c = self.material.stiffness_bound(&f).ok_or(err)?;
             if derivative == Derivative::Velocity {
                 c = c.checked_mul(self.material.rayleigh).ok_or(err)?;

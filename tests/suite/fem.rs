@@ -48,6 +48,11 @@ fn elements<S: Scalar, const D: usize, const V: usize>(rest: &[[f64; D]], cells:
 /// `psi(A)` in f64, written from the formulas: linear `mu e:e + lambda tr(e)^2 / 2` with
 /// `e = sym(A) - I`; St. Venant-Kirchhoff the same of `E = (A^T A - I) / 2`.
 fn psi<const D: usize>(model: Model, mu: f64, lambda: f64, a: [[f64; D]; D]) -> f64 {
+    if model == Model::NeoHookean {
+        let ln_j: f64 = singular_values(a).iter().product::<f64>().ln();
+        let ff: f64 = a.iter().flatten().map(|x| x * x).sum();
+        return 0.5 * mu * (ff - D as f64) - mu * ln_j + 0.5 * lambda * ln_j * ln_j;
+    }
     if model == Model::Corotated {
         let stretch: Vec<f64> = singular_values(a).iter().map(|s| s - 1.0).collect();
         let sum: f64 = stretch.iter().sum();
@@ -117,7 +122,7 @@ fn patch_test<S: Scalar>(tol: f64) {
     let (rest, tris) = sheet(4, 0.25);
     let els = elements::<S, 2, 3>(&rest, &tris);
     let x: Vec<[f64; 2]> = rest.iter().map(|p| apply(a2, *p, [0.5, -0.25])).collect();
-    for model in [Model::Linear, Model::StVenantKirchhoff, Model::Corotated] {
+    for model in [Model::Linear, Model::StVenantKirchhoff, Model::Corotated, Model::NeoHookean] {
         let fem = FiniteElements::new(Material::new(model, s::<S>(mu), s(lambda)).unwrap(), &els[..]).unwrap();
         let (f, energy) = evaluate::<S, 2>(&fem, &x);
         let want = 1.0 * psi(model, mu, lambda, a2);
@@ -142,7 +147,7 @@ fn patch_test<S: Scalar>(tol: f64) {
     let (rest, tets) = cube();
     let els = elements::<S, 3, 4>(&rest, &tets);
     let x: Vec<[f64; 3]> = rest.iter().map(|p| apply(a3, *p, [0.0; 3])).collect();
-    for model in [Model::Linear, Model::StVenantKirchhoff, Model::Corotated] {
+    for model in [Model::Linear, Model::StVenantKirchhoff, Model::Corotated, Model::NeoHookean] {
         let fem = FiniteElements::new(Material::new(model, s::<S>(mu), s(lambda)).unwrap(), &els[..]).unwrap();
         let (f, energy) = evaluate::<S, 3>(&fem, &x);
         let want = psi(model, mu, lambda, a3);
@@ -172,7 +177,7 @@ fn rigid_rotation<S: Scalar>(tol: f64) {
     let (rest, tris) = sheet(3, 0.25);
     let els = elements::<S, 2, 3>(&rest, &tris);
     let x: Vec<[f64; 2]> = rest.iter().map(|p| apply(r, *p, [0.1, 0.2])).collect();
-    for model in [Model::StVenantKirchhoff, Model::Corotated] {
+    for model in [Model::StVenantKirchhoff, Model::Corotated, Model::NeoHookean] {
         let fem = FiniteElements::new(Material::new(model, s::<S>(mu), s(lambda)).unwrap(), &els[..]);
         let (f, energy) = evaluate::<S, 2>(&fem.unwrap(), &x);
         let worst = f.iter().flatten().fold(0.0_f64, |a, c| a.max(c.abs()));
@@ -217,7 +222,7 @@ fn jacobian_products_are_the_force_derivatives() {
         let m = vec![1.0; rest.len()];
         // stretched by 1.3 and jiggled: every corotated clamp inactive, so its product is exact
         let stretched: Vec<[f64; D]> = x.iter().map(|p| p.map(|c| 1.3 * c)).collect();
-        for model in [Model::Linear, Model::StVenantKirchhoff, Model::Corotated] {
+        for model in [Model::Linear, Model::StVenantKirchhoff, Model::Corotated, Model::NeoHookean] {
             let x = if model == Model::Corotated { stretched.clone() } else { x.clone() };
             let material = Material::new(model, 1.0, 4.0).unwrap().with_rayleigh(0.25).unwrap();
             let fem = FiniteElements::new(material, &els[..]).unwrap();
@@ -346,4 +351,14 @@ fn rest_shape_errors() {
     let mut m = [0.0_f32; 2];
     assert!(fem.lumped_masses(1.0, &mut m).is_err());
     assert_eq!(m, [0.0; 2], "nothing added");
+    // neo-Hookean: an inverted element is a typed error naming it
+    let rest = [[0.0_f64, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]];
+    let tris = [Simplex::new(&[0, 1, 2], &rest).unwrap(), Simplex::new(&[1, 3, 2], &rest).unwrap()];
+    let fem = FiniteElements::new(Material::new(Model::NeoHookean, 1.0, 1.0).unwrap(), tris).unwrap();
+    let x = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [-1.0, -1.0]];
+    let (v, m) = ([[0.0; 2]; 4], [1.0; 4]);
+    let mut f = [[0.0; 2]; 4];
+    let state = State { position: &x, velocity: &v, mass: &m };
+    assert_eq!(fem.accumulate(&state, &mut f), Err(motes::StepError::InvertedElement { element: 1 }));
+    assert_eq!(fem.potential_energy(&state), Err(motes::StepError::InvertedElement { element: 1 }));
 }
