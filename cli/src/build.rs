@@ -3,15 +3,18 @@
 
 use fixed::types::{I8F24, I16F16};
 use motes::{
-    AnchorSpring, ConfigError, DampingProfile, Derivative, Drag, DynSystem, Force, Gravity, GridSprings,
-    JacobianProduct, Particle, Scalar, Spring, State, StepError, ZeroLengthSpring,
+    AnchorSpring, ConfigError, DampingProfile, Derivative, Drag, DynSystem, FiniteElements, Force, Gravity,
+    GridSprings, JacobianProduct, Material, Model, Particle, Scalar, Simplex, Spring, State, StepError,
+    ZeroLengthSpring,
 };
 
 use crate::lattice::Lattice;
 use crate::scenario::{ParticleSpec, ScalarKind, Scenario, ScenarioError};
 
-/// The force set of a general scenario: a spring list, anchor springs, gravity and drag.
-pub type Forces<S, const D: usize> = (Springs<S>, Vec<AnchorSpring<S, D>>, Gravity<S, D>, Drag<S>);
+/// The force set of a general scenario: a spring list, anchor springs, gravity, drag and
+/// finite elements.
+pub type Forces<S, const D: usize> =
+    (Springs<S>, Vec<AnchorSpring<S, D>>, Gravity<S, D>, Drag<S>, FiniteElements<S, D, Vec<Simplex<S, D>>>);
 
 /// A scenario's spring list, in the library's compact [`ZeroLengthSpring`]s when every spring
 /// has zero rest length and no axial damping (the same values, bit for bit, in half the memory
@@ -58,6 +61,8 @@ impl<S: Scalar> Springs<S> {
 
 /// [`Springs::kernel_name`] of a list of general springs.
 pub const KERNEL_LIST: &str = "spring list";
+/// What `--verbose` calls a scenario with finite elements.
+pub const KERNEL_ELEMENTS: &str = "finite elements (FiniteElements, element by element; springs as a list)";
 /// [`Springs::kernel_name`] of a list of zero-rest-length springs.
 pub const KERNEL_ZERO_LENGTH: &str = "spring list (ZeroLengthSpring: zero rest length, 16 bytes a spring in f32)";
 
@@ -156,17 +161,119 @@ fn particles<S: Scalar, const D: usize>(
         }
     }
     let name = |i: usize, f: &str| particle_field(lattice.as_ref(), i, f);
+    let lumped = lumped_masses::<D>(scenario, &specs, lattice.as_ref())?;
     let mut particles = Vec::with_capacity(specs.len());
     for (i, p) in specs.iter().enumerate() {
         let x = vector::<S, D>(&p.position, &name(i, "position"))?;
         let v = vector::<S, D>(&p.velocity, &name(i, "velocity"))?;
         let particle = match p.mass {
-            Some(m) => Particle::free(x, v, scalar(m, &name(i, "mass"))?),
+            Some(m) => {
+                let m = m + lumped.get(i).copied().unwrap_or(0.0);
+                if m <= 0.0 {
+                    return Err(config(name(i, "mass"), "missing: the particle is in no element, so it needs a mass"));
+                }
+                Particle::free(x, v, scalar(m, &name(i, "mass"))?)
+            }
             None => Particle::pinned(x, v),
         };
         particles.push(particle.map_err(|e| library(&name(i, "mass"), e))?);
     }
     Ok((particles, lattice))
+}
+
+/// Every element of the scenario: the lattice's triangles (when `lattice.elements`), then the
+/// `[[element]]`s, each with the name of its field in errors.
+fn element_nodes(scenario: &Scenario, lattice: Option<&Lattice>) -> Vec<(Vec<usize>, String)> {
+    let mut out = Vec::new();
+    if let (Some(l), Some(spec)) = (lattice, &scenario.lattice)
+        && spec.elements
+    {
+        out.extend(l.faces.iter().enumerate().map(|(i, f)| (f.clone(), format!("lattice.elements (triangle {i})"))));
+    }
+    out.extend(scenario.elements.iter().enumerate().map(|(i, e)| (e.clone(), format!("element[{i}].nodes"))));
+    out
+}
+
+/// The rest positions of the particles in `S`: `rest_position`, else the position.
+fn rest_positions<S: Scalar, const D: usize>(
+    specs: &[ParticleSpec],
+    lattice: Option<&Lattice>,
+) -> Result<Vec<[S; D]>, ScenarioError> {
+    specs
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            vector::<S, D>(
+                p.rest_position.as_ref().unwrap_or(&p.position),
+                &particle_field(lattice, i, "rest_position"),
+            )
+        })
+        .collect()
+}
+
+/// The elements in `S`, each rest shape checked and named.
+fn simplices<S: Scalar, const D: usize>(
+    scenario: &Scenario,
+    specs: &[ParticleSpec],
+    lattice: Option<&Lattice>,
+) -> Result<Vec<Simplex<S, D>>, ScenarioError> {
+    let rest = rest_positions::<S, D>(specs, lattice)?;
+    let mut out = Vec::new();
+    for (nodes, field) in element_nodes(scenario, lattice) {
+        let ids: Vec<u32> = nodes.iter().map(|&n| u32::try_from(n).unwrap_or(u32::MAX)).collect();
+        let element = Simplex::new(&ids, &rest).map_err(|e| match e {
+            ConfigError::InvalidElement { .. } => config(
+                &field,
+                format!("the element {nodes:?} is degenerate or inverted at rest (its nodes must run counter-clockwise in 2D, with positive volume in 3D)"),
+            ),
+            other => library(&field, other),
+        })?;
+        out.push(element);
+    }
+    Ok(out)
+}
+
+/// Each particle's share of the elements' mass, `density W / (D + 1)` summed in `f64` (all
+/// zero without a density).
+fn lumped_masses<const D: usize>(
+    scenario: &Scenario,
+    specs: &[ParticleSpec],
+    lattice: Option<&Lattice>,
+) -> Result<Vec<f64>, ScenarioError> {
+    let mut masses = vec![0.0; specs.len()];
+    let Some(density) = scenario.material.as_ref().and_then(|m| m.density) else { return Ok(masses) };
+    for element in simplices::<f64, D>(scenario, specs, lattice)? {
+        for &n in element.nodes() {
+            if let Some(m) = usize::try_from(n).ok().and_then(|n| masses.get_mut(n)) {
+                *m += density * element.volume() / (D + 1) as f64;
+            }
+        }
+    }
+    Ok(masses)
+}
+
+/// The scenario's finite elements in `S` (none without a `[material]`).
+fn finite_elements<S: Scalar, const D: usize>(
+    scenario: &Scenario,
+    lattice: Option<&Lattice>,
+) -> Result<FiniteElements<S, D, Vec<Simplex<S, D>>>, ScenarioError> {
+    let empty = || Material::new(Model::Linear, S::ZERO, S::ZERO).map_err(|e| library("material", e));
+    let Some(spec) = &scenario.material else {
+        return FiniteElements::new(empty()?, Vec::new()).map_err(|e| library("material", e));
+    };
+    let (specs, _) = all_particles(scenario);
+    let elements = simplices::<S, D>(scenario, &specs, lattice)?;
+    let value = |v: f64, field: &str| scalar::<S>(v, field);
+    let rayleigh = value(spec.rayleigh, "material.rayleigh")?;
+    let mut material =
+        Material::new(spec.model, value(spec.mu, "material.mu")?, value(spec.lambda, "material.lambda")?)
+            .and_then(|m| m.with_rayleigh(rayleigh))
+            .map_err(|e| library("material", e))?;
+    if let Some(t) = spec.threshold {
+        material =
+            material.with_threshold(value(t, "material.threshold")?).map_err(|e| library("material.threshold", e))?;
+    }
+    FiniteElements::new(material, elements).map_err(|e| library("material", e))
 }
 
 /// The name of particle `i`'s field `f` in errors: a lattice node or an explicit particle.
@@ -217,7 +324,8 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
         anchors.push(anchor);
     }
     let (gravity, drag) = uniform::<S, D>(scenario)?;
-    let system = new_system(&particles, (Springs::new(springs), anchors, gravity, drag), lattice.as_ref())?;
+    let elements = finite_elements::<S, D>(scenario, lattice.as_ref())?;
+    let system = new_system(&particles, (Springs::new(springs), anchors, gravity, drag, elements), lattice.as_ref())?;
     Ok((system, lattice))
 }
 
@@ -240,7 +348,7 @@ pub type BuiltGrid<S, const D: usize> = (DynSystem<S, GridForces<S, D>, D>, Opti
 /// configuration.
 pub fn build_grid<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Option<BuiltGrid<S, D>>, ScenarioError> {
     let Some(spec) = scenario.lattice.as_ref() else { return Ok(None) };
-    if !spec.springs || !scenario.springs.is_empty() || !scenario.anchors.is_empty() {
+    if !spec.springs || !scenario.springs.is_empty() || !scenario.anchors.is_empty() || scenario.material.is_some() {
         return Ok(None);
     }
     let (particles, lattice) = particles::<S, D>(scenario)?;

@@ -45,10 +45,14 @@ impl Lattice {
                     Pinned::Boundary => boundary,
                     Pinned::All => true,
                 };
+                let mut rest = vec![0.0; dims];
+                rest[0] = i as f64 * spec.spacing;
+                rest[1] = j as f64 * spec.spacing;
                 particles.push(ParticleSpec {
                     position,
                     velocity: vec![0.0; dims],
                     mass: (!pinned).then_some(spec.mass),
+                    rest_position: Some(rest),
                 });
                 block.push(in_block);
             }
@@ -90,13 +94,15 @@ impl Lattice {
         Self { nodes: [ni, nj], particles, springs, faces, block }
     }
 
-    /// `sweeps` Gauss-Seidel sweeps: every free node not `held` moves to the mean of its
-    /// neighbours (the quasi-static equilibrium of zero-rest-length springs).
+    /// `sweeps` Gauss-Seidel sweeps: every free interior node not `held` moves to the mean of
+    /// its 4 neighbours (the quasi-static equilibrium of zero-rest-length springs); boundary
+    /// nodes stay.
     pub fn relax(&self, positions: &mut [Vec<f64>], free: &[bool], held: &[bool], sweeps: usize) {
         let [ni, nj] = self.nodes;
         for _ in 0..sweeps {
-            for i in 0..ni {
-                for j in 0..nj {
+            // the boundary stays where it is, pinned or not (as the seed's sweeps run)
+            for i in 1..ni.saturating_sub(1) {
+                for j in 1..nj.saturating_sub(1) {
                     let id = i * nj + j;
                     if !free[id] || held[id] {
                         continue;

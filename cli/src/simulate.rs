@@ -180,7 +180,8 @@ impl<S: Scalar, const D: usize> Task<S, D> for Stepper<'_, '_, S, D> {
         }
         let (sys, lattice) = build::build::<S, D>(self.scenario)?;
         self.warn_unstable::<_, I, W>(&sys)?;
-        let kernel = sys.forces().0.kernel_name();
+        let kernel =
+            if sys.forces().4.elements().is_empty() { sys.forces().0.kernel_name() } else { build::KERNEL_ELEMENTS };
         self.steps(sys, lattice, integrator, kernel)
     }
 }

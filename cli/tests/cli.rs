@@ -807,3 +807,46 @@ fn an_interrupted_run_keeps_complete_frames() {
     let left = std::fs::read_dir(dir.path()).unwrap().count();
     assert_eq!(left, 2, "no temporary file left");
 }
+
+/// A triangle of finite elements, two free particles and one pinned.
+const TRIANGLE: &str = "[simulation]\nscalar = \"f64\"\ndimensions = 2\nintegrator = \"forward-euler\"\ndt = 0.01\nsteps = 20\n\n[material]\nmodel = \"stvk\"\nmu = 1.0\nlambda = 4.0\ndensity = 6.0\n\n[[element]]\nnodes = [0, 1, 2]\n\n[[particle]]\nposition = [0.0, 0.0]\npinned = true\n\n[[particle]]\nposition = [1.2, 0.0]\nrest_position = [1.0, 0.0]\n\n[[particle]]\nposition = [0.0, 1.0]\n";
+
+/// Finite elements through the tool: `[material]` and `[[element]]` (rest positions, lumped
+/// masses, the kernel's name), the lattice's triangles in every shipped membrane scenario
+/// scalar, and each mistake named by field.
+#[test]
+fn finite_elements_run_and_their_mistakes_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let tri = write(dir.path(), "tri.toml", TRIANGLE);
+    let out = motes().args(["run", "--no-output", "--verbose"]).arg(&tri).output().unwrap();
+    let said = String::from_utf8(out.stderr).unwrap();
+    assert!(out.status.success(), "{said}");
+    assert!(said.contains("kernel: finite elements"), "{said}");
+    // stretched along x at rest: the free corner at x = 1.2 is pulled back (mass 6 * 1/2 / 3 = 1)
+    let csv = dir.path().join("tri.csv");
+    motes().args(["run", "--quiet", "--csv"]).arg(&csv).arg(&tri).assert().success();
+    let rows = csv_rows(&csv);
+    let last: Vec<&Vec<String>> = rows.iter().filter(|r| r[0] == "20" && r[2] == "1").collect();
+    let vx: f64 = last[0][5].parse().unwrap();
+    assert!(vx < -0.01, "{vx}");
+    let pinch = scenario("membrane-pinch");
+    for scalar in ["f32", "q16.16"] {
+        let set = format!("simulation.scalar=\"{scalar}\"");
+        motes().args(["run", "--no-output", "--quiet", "--set", &set]).arg(&pinch).assert().success();
+    }
+    let cases = [
+        ("model = \"stvk\"", "model = \"rubber\"", "material.model"),
+        ("nodes = [0, 1, 2]", "nodes = [0, 1]", "element[0].nodes: must have 3 particle indices"),
+        ("nodes = [0, 1, 2]", "nodes = [0, 1, 7]", "element[0].nodes[2]: particle index 7 out of range"),
+        ("nodes = [0, 1, 2]", "nodes = [0, 2, 1]", "element[0].nodes: the element [0, 2, 1] is degenerate or inverted"),
+        ("density = 6.0", "threshold = 0.2", "material.threshold: only the corotated model"),
+        ("lambda = 4.0", "lambda = -4.0", "material.lambda: must not be negative"),
+        ("[[element]]\nnodes = [0, 1, 2]\n", "", "material: no elements to act on"),
+        ("density = 6.0", "", "particle[1].mass: missing"),
+    ];
+    for (from, to, message) in cases {
+        assert!(TRIANGLE.contains(from), "{from}");
+        let path = write(dir.path(), "bad.toml", &TRIANGLE.replacen(from, to, 1));
+        motes().arg("check").arg(&path).assert().code(2).stderr(predicate::str::contains(message));
+    }
+}

@@ -532,9 +532,10 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> FiniteElements<S, D, 
     ///
     /// # Errors
     ///
-    /// [`ConfigError::InvalidElement`] if `D` is not 2 or 3.
+    /// [`ConfigError::InvalidElement`] if `D` is not 2 or 3 and there are elements (an empty
+    /// list is no force in any dimension).
     pub fn new(material: Material<S>, elements: L) -> Result<Self, ConfigError> {
-        if !(D == 2 || D == 3) {
+        if !(D == 2 || D == 3 || elements.as_ref().is_empty()) {
             return Err(ConfigError::InvalidElement { element: None });
         }
         Ok(Self { material, elements })

@@ -272,6 +272,7 @@ mod tests {
             relax_each_frame: 0,
             motion: Motion::None,
             motion_frames: 1,
+            elements: false,
         };
         Lattice::new(&spec, 3)
     }

@@ -67,8 +67,28 @@ pub struct ParticleSpec {
     pub position: Vec<f64>,
     /// Velocity (D numbers).
     pub velocity: Vec<f64>,
-    /// Mass; `None` when pinned.
+    /// Mass; `None` when pinned. With `material.density`, the lumped mass of the elements is
+    /// added to it (a free particle may then give none: 0).
     pub mass: Option<f64>,
+    /// Rest position of the finite elements (D numbers; default: the position).
+    pub rest_position: Option<Vec<f64>>,
+}
+
+/// A validated `[material]`: the finite elements' model and parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaterialSpec {
+    /// Constitutive model.
+    pub model: motes::Model,
+    /// Shear modulus.
+    pub mu: f64,
+    /// Lame's first parameter.
+    pub lambda: f64,
+    /// Rayleigh (stiffness-proportional) damping coefficient.
+    pub rayleigh: f64,
+    /// Density, for lumped masses.
+    pub density: Option<f64>,
+    /// Lower clamp of the singular values (corotated).
+    pub threshold: Option<f64>,
 }
 
 /// A validated anchor spring.
@@ -159,6 +179,8 @@ pub struct LatticeSpec {
     pub motion: Motion,
     /// Frames over which the bend completes.
     pub motion_frames: usize,
+    /// Finite-element triangles on the cells (each split in two, as the faces are).
+    pub elements: bool,
 }
 
 /// A validated scenario.
@@ -192,4 +214,8 @@ pub struct Scenario {
     pub lattice: Option<LatticeSpec>,
     /// Particles to plot (default: the first few).
     pub plot: Option<Vec<usize>>,
+    /// The finite elements' material.
+    pub material: Option<MaterialSpec>,
+    /// Finite elements: D + 1 particle indices each.
+    pub elements: Vec<Vec<usize>>,
 }

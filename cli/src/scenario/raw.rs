@@ -17,6 +17,26 @@ pub(super) struct RawScenario {
     pub(super) drag: Option<Spanned<RawDrag>>,
     pub(super) lattice: Option<Spanned<RawLattice>>,
     pub(super) plot: Option<Spanned<RawPlot>>,
+    pub(super) material: Option<Spanned<RawMaterial>>,
+    #[serde(default)]
+    pub(super) element: Vec<Spanned<RawElement>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawMaterial {
+    pub(super) model: Spanned<String>,
+    pub(super) mu: Spanned<f64>,
+    pub(super) lambda: Spanned<f64>,
+    pub(super) rayleigh: Option<Spanned<f64>>,
+    pub(super) density: Option<Spanned<f64>>,
+    pub(super) threshold: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawElement {
+    pub(super) nodes: Spanned<Vec<i64>>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -35,6 +55,7 @@ pub(super) struct RawSimulation {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawParticle {
     pub(super) position: Spanned<Vec<f64>>,
+    pub(super) rest_position: Option<Spanned<Vec<f64>>>,
     pub(super) velocity: Option<Spanned<Vec<f64>>>,
     pub(super) mass: Option<Spanned<f64>>,
     pub(super) pinned: Option<Spanned<bool>>,
@@ -95,6 +116,7 @@ pub(super) struct RawLattice {
     pub(super) relax_each_frame: Option<Spanned<i64>>,
     pub(super) motion: Option<Spanned<String>>,
     pub(super) motion_frames: Option<Spanned<i64>>,
+    pub(super) elements: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize, Debug)]

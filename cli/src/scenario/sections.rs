@@ -4,10 +4,13 @@
 use toml::Spanned;
 
 use super::overrides::parse_error;
-use super::raw::{RawAnchor, RawLattice, RawParticle, RawPlot, RawScenario, RawSimulation, RawSpring};
+use super::raw::{
+    RawAnchor, RawElement, RawLattice, RawMaterial, RawParticle, RawPlot, RawScenario, RawSimulation, RawSpring,
+};
 use super::source::Source;
 use super::{
-    AnchorSpec, Faces, LatticeSpec, Motion, ParticleSpec, Pinned, ScalarKind, Scenario, ScenarioError, SpringSpec,
+    AnchorSpec, Faces, LatticeSpec, MaterialSpec, Motion, ParticleSpec, Pinned, ScalarKind, Scenario, ScenarioError,
+    SpringSpec,
 };
 
 /// Parses and validates a scenario.
@@ -20,9 +23,11 @@ pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> 
     let src = Source { text };
     let sim = simulation(&src, &raw.simulation, default_name)?;
     let dims = sim.dimensions;
-    let lattice = raw.lattice.as_ref().map(|l| lattice(&src, l, dims)).transpose()?;
+    let material = raw.material.as_ref().map(|m| material(&src, m, dims)).transpose()?;
+    let density = material.as_ref().is_some_and(|m| m.density.is_some());
+    let lattice = raw.lattice.as_ref().map(|l| lattice(&src, l, dims, density)).transpose()?;
     let nodes = lattice.as_ref().map_or(0, |l| (l.cells[0] + 1) * (l.cells[1] + 1));
-    let particles = particles(&src, &raw.particle, dims)?;
+    let particles = particles(&src, &raw.particle, dims, density)?;
     let count = nodes + particles.len();
     if count == 0 {
         return src.err(
@@ -32,6 +37,18 @@ pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> 
         );
     }
     let index = Indexer { src: &src, count };
+    let elements = elements(&index, &raw.element, dims)?;
+    let lattice_elements = lattice.as_ref().is_some_and(|l| l.elements);
+    match (&raw.material, elements.is_empty() && !lattice_elements) {
+        (None, false) => {
+            let span = raw.element.first().map_or(raw.simulation.span(), Spanned::span);
+            return src.err(span, "material", "missing: finite elements need a [material] section");
+        }
+        (Some(m), true) => {
+            return src.err(m.span(), "material", "no elements to act on (add [[element]] or lattice.elements)");
+        }
+        _ => {}
+    }
     Ok(Scenario {
         particles,
         anchors: anchors(&src, &index, &raw.anchor, dims)?,
@@ -44,8 +61,67 @@ pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> 
         drag: raw.drag.as_ref().map(|d| src.non_negative(&d.get_ref().coefficient, "drag.coefficient")).transpose()?,
         lattice,
         plot: raw.plot.as_ref().map(|p| plot(&index, p)).transpose()?.flatten(),
+        material,
+        elements,
         ..sim
     })
+}
+
+/// `[material]`.
+fn material(src: &Source<'_>, raw: &Spanned<RawMaterial>, dims: usize) -> Result<MaterialSpec, ScenarioError> {
+    use motes::Model;
+    let m = raw.get_ref();
+    if dims < 2 {
+        return src.err(raw.span(), "material", "finite elements need simulation.dimensions = 2 or 3");
+    }
+    let model = src.choice(
+        &m.model,
+        "material.model",
+        &[
+            ("linear", Model::Linear),
+            ("stvk", Model::StVenantKirchhoff),
+            ("corotated", Model::Corotated),
+            ("neohookean", Model::NeoHookean),
+        ],
+    )?;
+    let threshold = m.threshold.as_ref().map(|t| src.finite(t, "material.threshold")).transpose()?;
+    if let (Some(t), false) = (&m.threshold, model == Model::Corotated) {
+        return src.err(t.span(), "material.threshold", "only the corotated model clamps its singular values");
+    }
+    Ok(MaterialSpec {
+        model,
+        mu: src.non_negative(&m.mu, "material.mu")?,
+        lambda: src.non_negative(&m.lambda, "material.lambda")?,
+        rayleigh: m.rayleigh.as_ref().map_or(Ok(0.0), |r| src.non_negative(r, "material.rayleigh"))?,
+        density: m.density.as_ref().map(|d| src.positive(d, "material.density")).transpose()?,
+        threshold,
+    })
+}
+
+/// `[[element]]`.
+fn elements(
+    index: &Indexer<'_, '_>,
+    raw: &[Spanned<RawElement>],
+    dims: usize,
+) -> Result<Vec<Vec<usize>>, ScenarioError> {
+    let mut out = Vec::with_capacity(raw.len());
+    for (i, e) in raw.iter().enumerate() {
+        let nodes = &e.get_ref().nodes;
+        if nodes.get_ref().len() != dims + 1 {
+            let shape = if dims == 2 { "a triangle" } else { "a tetrahedron" };
+            return index.src.err(
+                nodes.span(),
+                format!("element[{i}].nodes"),
+                format!("must have {} particle indices ({shape} in {dims}D; got {})", dims + 1, nodes.get_ref().len()),
+            );
+        }
+        let mut ids = Vec::with_capacity(dims + 1);
+        for (k, n) in nodes.get_ref().iter().enumerate() {
+            ids.push(index.index(&Spanned::new(nodes.span(), *n), format!("element[{i}].nodes[{k}]"))?);
+        }
+        out.push(ids);
+    }
+    Ok(out)
 }
 
 /// `[simulation]`: a scenario with everything else empty.
@@ -75,11 +151,18 @@ fn simulation(src: &Source<'_>, raw: &Spanned<RawSimulation>, default_name: &str
         drag: None,
         lattice: None,
         plot: None,
+        material: None,
+        elements: Vec::new(),
     })
 }
 
 /// `[[particle]]`.
-fn particles(src: &Source<'_>, raw: &[Spanned<RawParticle>], dims: usize) -> Result<Vec<ParticleSpec>, ScenarioError> {
+fn particles(
+    src: &Source<'_>,
+    raw: &[Spanned<RawParticle>],
+    dims: usize,
+    density: bool,
+) -> Result<Vec<ParticleSpec>, ScenarioError> {
     let mut particles = Vec::with_capacity(raw.len());
     for (i, p) in raw.iter().enumerate() {
         let f = |name: &str| format!("particle[{i}].{name}");
@@ -97,11 +180,14 @@ fn particles(src: &Source<'_>, raw: &[Spanned<RawParticle>], dims: usize) -> Res
                 None
             }
             (None, true) => None,
+            // the elements' lumped mass is added at build time
+            (None, false) if density => Some(0.0),
             (None, false) => {
                 return src.err(p.position.span(), f("mass"), "missing: a particle that is not pinned needs a mass");
             }
         };
-        particles.push(ParticleSpec { position, velocity, mass });
+        let rest_position = p.rest_position.as_ref().map(|r| src.vector(r, &f("rest_position"), dims)).transpose()?;
+        particles.push(ParticleSpec { position, velocity, mass, rest_position });
     }
     Ok(particles)
 }
@@ -188,7 +274,12 @@ fn plot(index: &Indexer<'_, '_>, raw: &Spanned<RawPlot>) -> Result<Option<Vec<us
 }
 
 /// `[lattice]`.
-fn lattice(src: &Source<'_>, l: &Spanned<RawLattice>, dims: usize) -> Result<LatticeSpec, ScenarioError> {
+fn lattice(
+    src: &Source<'_>,
+    l: &Spanned<RawLattice>,
+    dims: usize,
+    density: bool,
+) -> Result<LatticeSpec, ScenarioError> {
     let raw = l.get_ref();
     if dims < 2 {
         return src.err(l.span(), "lattice", "a lattice needs simulation.dimensions = 2 or 3");
@@ -217,8 +308,19 @@ fn lattice(src: &Source<'_>, l: &Spanned<RawLattice>, dims: usize) -> Result<Lat
         }
         None => None,
     };
+    let elements = match &raw.elements {
+        Some(e) => src.choice(e, "lattice.elements", &[("none", false), ("triangles", true)])?,
+        None => false,
+    };
+    if let (Some(f), true) = (&raw.faces, elements)
+        && f.get_ref() != "triangles"
+    {
+        return src.err(f.span(), "lattice.faces", "the elements' faces are triangles");
+    }
+    // with a density the nodes' masses come from the elements (plus lattice.mass if given)
     let mass = match &raw.mass {
         Some(m) => src.positive(m, "lattice.mass")?,
+        None if density => 0.0,
         None => 1.0,
     };
     if let Some(m) = &raw.motion
@@ -232,9 +334,11 @@ fn lattice(src: &Source<'_>, l: &Spanned<RawLattice>, dims: usize) -> Result<Lat
         spacing: src.positive(&raw.spacing, "lattice.spacing")?,
         faces: match &raw.faces {
             Some(f) => src.choice(f, "lattice.faces", &[("quads", Faces::Quads), ("triangles", Faces::Triangles)])?,
+            None if elements => Faces::Triangles,
             None => Faces::Quads,
         },
-        springs: raw.springs.as_ref().is_none_or(|s| *s.get_ref()),
+        // with elements, the neighbour springs only when asked for
+        springs: raw.springs.as_ref().map_or(!elements, |s| *s.get_ref()),
         stiffness: opt(&raw.stiffness, "stiffness", 1.0)?,
         damping: opt(&raw.damping, "damping", 0.0)?,
         mass,
@@ -260,5 +364,6 @@ fn lattice(src: &Source<'_>, l: &Spanned<RawLattice>, dims: usize) -> Result<Lat
             .motion_frames
             .as_ref()
             .map_or(Ok(50), |r| src.count(r, "lattice.motion_frames", 1, 1_000_000))?,
+        elements,
     })
 }
