@@ -14,6 +14,7 @@ fn at<S: Scalar, const D: usize>(m: &Matrix<S, D>, r: usize, c: usize) -> S {
 }
 
 /// `a b`, each entry summed in index order.
+#[inline]
 pub(crate) fn mul<S: Scalar, const D: usize>(a: &Matrix<S, D>, b: &Matrix<S, D>) -> Option<Matrix<S, D>> {
     let mut out = [[S::ZERO; D]; D];
     for (r, row) in out.iter_mut().enumerate() {
@@ -29,6 +30,7 @@ pub(crate) fn mul<S: Scalar, const D: usize>(a: &Matrix<S, D>, b: &Matrix<S, D>)
 }
 
 /// `a^T`.
+#[inline]
 pub(crate) fn transpose<S: Scalar, const D: usize>(a: &Matrix<S, D>) -> Matrix<S, D> {
     let mut out = *a;
     for (r, row) in out.iter_mut().enumerate() {
@@ -40,6 +42,7 @@ pub(crate) fn transpose<S: Scalar, const D: usize>(a: &Matrix<S, D>) -> Matrix<S
 }
 
 /// `a + b`.
+#[inline]
 pub(crate) fn add<S: Scalar, const D: usize>(a: &Matrix<S, D>, b: &Matrix<S, D>) -> Option<Matrix<S, D>> {
     let mut out = *a;
     for (o, b) in out.iter_mut().zip(b) {
@@ -49,6 +52,7 @@ pub(crate) fn add<S: Scalar, const D: usize>(a: &Matrix<S, D>, b: &Matrix<S, D>)
 }
 
 /// `s a`.
+#[inline]
 pub(crate) fn scale<S: Scalar, const D: usize>(s: S, a: &Matrix<S, D>) -> Option<Matrix<S, D>> {
     let mut out = *a;
     for o in &mut out {
@@ -58,6 +62,7 @@ pub(crate) fn scale<S: Scalar, const D: usize>(s: S, a: &Matrix<S, D>) -> Option
 }
 
 /// `a + s I`.
+#[inline]
 pub(crate) fn add_diagonal<S: Scalar, const D: usize>(a: &Matrix<S, D>, s: S) -> Option<Matrix<S, D>> {
     let mut out = *a;
     for (r, row) in out.iter_mut().enumerate() {
@@ -69,11 +74,13 @@ pub(crate) fn add_diagonal<S: Scalar, const D: usize>(a: &Matrix<S, D>, s: S) ->
 }
 
 /// The trace.
+#[inline]
 pub(crate) fn trace<S: Scalar, const D: usize>(a: &Matrix<S, D>) -> Option<S> {
     (0..D).try_fold(S::ZERO, |acc, i| acc.checked_add(at(a, i, i)))
 }
 
 /// `a : b`, the sum of the entries' products, in row order.
+#[inline]
 pub(crate) fn contract<S: Scalar, const D: usize>(a: &Matrix<S, D>, b: &Matrix<S, D>) -> Option<S> {
     let mut acc = S::ZERO;
     for (ra, rb) in a.iter().zip(b) {
@@ -83,6 +90,7 @@ pub(crate) fn contract<S: Scalar, const D: usize>(a: &Matrix<S, D>, b: &Matrix<S
 }
 
 /// `(a + a^T) / 2`.
+#[inline]
 pub(crate) fn symmetric_part<S: Scalar, const D: usize>(a: &Matrix<S, D>) -> Option<Matrix<S, D>> {
     let sum = add(a, &transpose(a))?;
     let mut out = sum;

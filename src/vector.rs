@@ -173,11 +173,12 @@ pub(crate) fn finiteness_key<S: Scalar>(values: &[S]) -> u32 {
     values.iter().fold(0, |key, v| key.max(v.finiteness_key()))
 }
 
-/// `x / 2`: exact for floats (away from the subnormals); fixed point rounds an odd last bit
-/// to even. `None` on fixed-point overflow (never for `x` in range).
+/// `x / 2`, as the product `x * 0.5` (a multiplication, not a division: the same correctly
+/// rounded value): exact for floats (away from the subnormals); fixed point rounds an odd last
+/// bit to even. `None` on fixed-point overflow (never for `x` in range).
 #[inline(always)]
 pub(crate) fn half<S: Scalar>(x: S) -> Option<S> {
-    x.checked_div(S::ONE.checked_add(S::ONE)?)
+    x.checked_mul(S::from_f64(0.5)?)
 }
 
 /// The overflow error of particle `i`.
