@@ -362,3 +362,102 @@ fn rest_shape_errors() {
     assert_eq!(fem.accumulate(&state, &mut f), Err(motes::StepError::InvertedElement { element: 1 }));
     assert_eq!(fem.potential_energy(&state), Err(motes::StepError::InvertedElement { element: 1 }));
 }
+
+/// One case of `tests/data/fem_vectors.txt`: model, D, mu, lambda, Rayleigh, the nodes' rest
+/// positions, positions and velocities, the elements, and the reference forces and energy.
+struct Reference {
+    model: Model,
+    d: usize,
+    mu: f64,
+    lambda: f64,
+    rayleigh: f64,
+    nodes: Vec<Vec<f64>>,
+    elements: Vec<Vec<u32>>,
+    forces: Vec<Vec<f64>>,
+    energy: f64,
+}
+
+fn references() -> Vec<Reference> {
+    let mut out: Vec<Reference> = Vec::new();
+    for line in include_str!("../data/fem_vectors.txt").lines().filter(|l| !l.starts_with('#')) {
+        let mut words = line.split_whitespace();
+        let kind = words.next().unwrap();
+        let rest: Vec<&str> = words.collect();
+        let numbers = || rest.iter().map(|w| w.parse::<f64>().unwrap()).collect::<Vec<_>>();
+        match kind {
+            "case" => {
+                let model = match rest[0] {
+                    "linear" => Model::Linear,
+                    "stvk" => Model::StVenantKirchhoff,
+                    "corotated" => Model::Corotated,
+                    _ => Model::NeoHookean,
+                };
+                let p: Vec<f64> = rest[1..].iter().map(|w| w.parse().unwrap()).collect();
+                out.push(Reference {
+                    model,
+                    d: p[0] as usize,
+                    mu: p[1],
+                    lambda: p[2],
+                    rayleigh: p[3],
+                    nodes: Vec::new(),
+                    elements: Vec::new(),
+                    forces: Vec::new(),
+                    energy: 0.0,
+                });
+            }
+            "node" => out.last_mut().unwrap().nodes.push(numbers()),
+            "element" => out.last_mut().unwrap().elements.push(rest.iter().map(|w| w.parse().unwrap()).collect()),
+            "force" => out.last_mut().unwrap().forces.push(numbers()),
+            _ => out.last_mut().unwrap().energy = numbers()[0],
+        }
+    }
+    out
+}
+
+/// One case in `S`: the largest absolute force error, the largest reference force, and the
+/// absolute energy error.
+fn reference_errors<S: Scalar, const D: usize>(r: &Reference) -> [f64; 3] {
+    let part =
+        |k: usize| -> Vec<[S; D]> { r.nodes.iter().map(|n| core::array::from_fn(|d| s::<S>(n[k * D + d]))).collect() };
+    let (rest, x, v) = (part(0), part(1), part(2));
+    let elements: Vec<Simplex<S, D>> = r.elements.iter().map(|e| Simplex::new(e, &rest).unwrap()).collect();
+    let material = Material::new(r.model, s(r.mu), s(r.lambda)).unwrap().with_rayleigh(s(r.rayleigh)).unwrap();
+    let fem = FiniteElements::new(material, elements).unwrap();
+    let m = vec![S::ONE; x.len()];
+    let state = State { position: &x, velocity: &v, mass: &m };
+    let mut f = vec![[S::ZERO; D]; x.len()];
+    fem.accumulate(&state, &mut f).unwrap();
+    let scale = r.forces.iter().flatten().fold(0.0_f64, |a, c| a.max(c.abs()));
+    let pairs = f.iter().zip(&r.forces).flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| (a.to_f64() - b).abs()));
+    let energy = fem.potential_energy(&state).unwrap().to_f64();
+    [pairs.fold(0.0, f64::max), scale, (energy - r.energy).abs()]
+}
+
+/// The forces and energies of every model, with and without Rayleigh damping, in 2D and 3D
+/// (forces up to 3.1, energies 0.002 to 0.6), against the independent numpy implementation
+/// (`tests/data/gen_fem_vectors.py`): f64 within 1e-10 relative (measured 7.6e-15). f32 and
+/// Q16.16 within their rounding of inputs, rest data and every product: measured f32 2.2e-6
+/// of the largest force and 9e-8 absolute in energy; Q16.16 12 LSB (2^-16) in a force
+/// (corotated 3D with damping: the SVD's rotations round) and 6 LSB in an energy. Tolerances
+/// about twice those.
+#[test]
+fn forces_match_an_independent_implementation() {
+    let cases = references();
+    assert_eq!(cases.len(), 16);
+    let lsb = 1.0 / 65536.0;
+    let (mut f32_worst, mut q16_worst) = ((0.0_f64, 0.0_f64), (0.0_f64, 0.0_f64));
+    for r in &cases {
+        let [wide, single, q16] = if r.d == 2 {
+            [reference_errors::<f64, 2>(r), reference_errors::<f32, 2>(r), reference_errors::<I16F16, 2>(r)]
+        } else {
+            [reference_errors::<f64, 3>(r), reference_errors::<f32, 3>(r), reference_errors::<I16F16, 3>(r)]
+        };
+        let case = format!("{:?} {}D rayleigh {}", r.model, r.d, r.rayleigh);
+        assert!(wide[0] <= 1e-10 * wide[1] && wide[2] <= 1e-10 * r.energy.abs(), "{case}: {wide:?}");
+        f32_worst = (f32_worst.0.max(single[0] / single[1]), f32_worst.1.max(single[2]));
+        q16_worst = (q16_worst.0.max(q16[0] / lsb), q16_worst.1.max(q16[2] / lsb));
+    }
+    println!("worst: f32 {f32_worst:?} (force relative, energy), q16.16 {q16_worst:?} LSB");
+    assert!(f32_worst.0 <= 5e-6 && f32_worst.1 <= 2e-7, "f32 {f32_worst:?}");
+    assert!(q16_worst.0 <= 24.0 && q16_worst.1 <= 12.0, "q16.16 {q16_worst:?}");
+}
