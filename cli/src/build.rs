@@ -142,11 +142,12 @@ pub fn all_particles(scenario: &Scenario) -> (Vec<ParticleSpec>, Option<Lattice>
 /// A built system and its lattice.
 pub type Built<S, const D: usize> = (DynSystem<S, Forces<S, D>, D>, Option<Lattice>);
 
+/// Particles in `S`, the lattice, and the specifications the particles were made from.
+type Made<S, const D: usize> = (Vec<Particle<S, D>>, Option<Lattice>, Vec<ParticleSpec>);
+
 /// The scenario's particles in `S` (the lattice's nodes first, after its initial relaxation),
-/// and the lattice.
-fn particles<S: Scalar, const D: usize>(
-    scenario: &Scenario,
-) -> Result<(Vec<Particle<S, D>>, Option<Lattice>), ScenarioError> {
+/// the lattice, and the particles' specifications they were made from.
+fn particles<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Made<S, D>, ScenarioError> {
     let (mut specs, lattice) = all_particles(scenario);
     if let (Some(l), Some(spec)) = (&lattice, &scenario.lattice)
         && spec.relax > 0
@@ -178,7 +179,7 @@ fn particles<S: Scalar, const D: usize>(
         };
         particles.push(particle.map_err(|e| library(&name(i, "mass"), e))?);
     }
-    Ok((particles, lattice))
+    Ok((particles, lattice, specs))
 }
 
 /// Every element of the scenario: the lattice's triangles (when `lattice.elements`), then the
@@ -252,17 +253,18 @@ fn lumped_masses<const D: usize>(
     Ok(masses)
 }
 
-/// The scenario's finite elements in `S` (none without a `[material]`).
+/// The scenario's finite elements in `S` (none without a `[material]`) on the particles
+/// `specs`.
 fn finite_elements<S: Scalar, const D: usize>(
     scenario: &Scenario,
+    specs: &[ParticleSpec],
     lattice: Option<&Lattice>,
 ) -> Result<FiniteElements<S, D, Vec<Simplex<S, D>>>, ScenarioError> {
     let empty = || Material::new(Model::Linear, S::ZERO, S::ZERO).map_err(|e| library("material", e));
     let Some(spec) = &scenario.material else {
         return FiniteElements::new(empty()?, Vec::new()).map_err(|e| library("material", e));
     };
-    let (specs, _) = all_particles(scenario);
-    let elements = simplices::<S, D>(scenario, &specs, lattice)?;
+    let elements = simplices::<S, D>(scenario, specs, lattice)?;
     let value = |v: f64, field: &str| scalar::<S>(v, field);
     let rayleigh = value(spec.rayleigh, "material.rayleigh")?;
     let mut material =
@@ -289,7 +291,7 @@ fn particle_field(lattice: Option<&Lattice>, i: usize, f: &str) -> String {
 /// A [`ScenarioError`] when a value does not fit the scalar or the library rejects the
 /// configuration.
 pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, D>, ScenarioError> {
-    let (particles, lattice) = particles::<S, D>(scenario)?;
+    let (particles, lattice, specs) = particles::<S, D>(scenario)?;
     let mut springs = Vec::new();
     let lattice_springs = lattice.as_ref().map(|l| l.springs.clone()).unwrap_or_default();
     for (i, s) in lattice_springs.iter().chain(&scenario.springs).enumerate() {
@@ -324,7 +326,7 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
         anchors.push(anchor);
     }
     let (gravity, drag) = uniform::<S, D>(scenario)?;
-    let elements = finite_elements::<S, D>(scenario, lattice.as_ref())?;
+    let elements = finite_elements::<S, D>(scenario, &specs, lattice.as_ref())?;
     let system = new_system(&particles, (Springs::new(springs), anchors, gravity, drag, elements), lattice.as_ref())?;
     Ok((system, lattice))
 }
@@ -351,7 +353,7 @@ pub fn build_grid<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Opti
     if !spec.springs || !scenario.springs.is_empty() || !scenario.anchors.is_empty() || scenario.material.is_some() {
         return Ok(None);
     }
-    let (particles, lattice) = particles::<S, D>(scenario)?;
+    let (particles, lattice, _) = particles::<S, D>(scenario)?;
     let (rows, cols) = (spec.cells[0] + 1, spec.cells[1] + 1);
     let k = scalar::<S>(spec.stiffness, "lattice.stiffness")?;
     let b = scalar::<S>(spec.damping, "lattice.damping")?;

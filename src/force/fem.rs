@@ -288,7 +288,7 @@ impl<S: Scalar> Material<S> {
                 let s = self.linear_stress(&self.strain(f)?)?;
                 let mut row_sum = S::ZERO;
                 for row in &s {
-                    let sum = row.iter().try_fold(S::ZERO, |acc, x| acc.checked_add(x.checked_abs()?))?;
+                    let sum = l1_norm(row)?;
                     row_sum = if sum > row_sum { sum } else { row_sum };
                 }
                 row_sum.checked_add(c.checked_mul(matrix::contract(f, f)?)?)
@@ -312,6 +312,11 @@ impl<S: Scalar> Material<S> {
             }
         }
     }
+}
+
+/// The sum of the magnitudes of `values`.
+fn l1_norm<S: Scalar>(values: &[S]) -> Option<S> {
+    values.iter().try_fold(S::ZERO, |acc, x| acc.checked_add(x.checked_abs()?))
 }
 
 /// The corotated model's decomposition of one `F` ([`Material::principal`]).
@@ -486,10 +491,10 @@ impl<S: Scalar, const D: usize> Simplex<S, D> {
         for (k, row) in self.dm_inv.iter().enumerate() {
             sum = add(sum, *row)?;
             if let Some(n) = norms.get_mut(k + 1) {
-                *n = row.iter().try_fold(S::ZERO, |acc, x| acc.checked_add(x.checked_abs()?))?;
+                *n = l1_norm(row)?;
             }
         }
-        norms[0] = sum.iter().try_fold(S::ZERO, |acc, x| acc.checked_add(x.checked_abs()?))?;
+        norms[0] = l1_norm(&sum)?;
         Some(norms)
     }
 }
