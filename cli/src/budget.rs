@@ -54,7 +54,7 @@ impl Estimate {
     /// Estimates `scenario` written to `plan`; `kept_runs` runs keep their frames in memory at
     /// the same time (`compare`: 2).
     pub fn of(scenario: &Scenario, plan: &Plan, kept_runs: u64) -> Self {
-        let nodes = scenario.lattice.as_ref().map_or(0, |l| (l.cells[0] as u64 + 1) * (l.cells[1] as u64 + 1));
+        let nodes = scenario.lattice.as_ref().map_or(0, |l| l.node_count() as u64);
         let particles = nodes + scenario.particles.len() as u64;
         let frames = scenario.steps as u64 / scenario.output_every.max(1) as u64 + 1;
         let points = particles.saturating_mul(frames);

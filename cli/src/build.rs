@@ -182,14 +182,13 @@ fn particles<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Made<S, D
     Ok((particles, lattice, specs))
 }
 
-/// Every element of the scenario: the lattice's triangles (when `lattice.elements`), then the
+/// Every element of the scenario: the lattice's (when `lattice.elements`), then the
 /// `[[element]]`s, each with the name of its field in errors.
 fn element_nodes(scenario: &Scenario, lattice: Option<&Lattice>) -> Vec<(Vec<usize>, String)> {
     let mut out = Vec::new();
-    if let (Some(l), Some(spec)) = (lattice, &scenario.lattice)
-        && spec.elements
-    {
-        out.extend(l.faces.iter().enumerate().map(|(i, f)| (f.clone(), format!("lattice.elements (triangle {i})"))));
+    if let Some(l) = lattice {
+        let shape = if l.sheet.is_some() { "triangle" } else { "tetrahedron" };
+        out.extend(l.elements.iter().enumerate().map(|(i, e)| (e.clone(), format!("lattice.elements ({shape} {i})"))));
     }
     out.extend(scenario.elements.iter().enumerate().map(|(i, e)| (e.clone(), format!("element[{i}].nodes"))));
     out

@@ -1,14 +1,16 @@
 //! The `[lattice]` generator: the seed's sheet of nodes with neighbour springs, a displaced
-//! centre block, Gauss-Seidel relaxation, and the prescribed half-cylinder bend.
+//! centre block, Gauss-Seidel relaxation, and the prescribed half-cylinder bend; or a block of
+//! tetrahedra.
 
-use crate::scenario::{Faces, LatticeSpec, Motion, ParticleSpec, Pinned, SpringSpec};
+use crate::mesh::{TetBlock, boundary};
+use crate::scenario::{Faces, LatticeElements, LatticeSpec, Motion, ParticleSpec, Pinned, SpringSpec};
 
-/// A generated lattice: nodes (id `i * nj + j`), springs, faces, and which nodes are held during
-/// the initial relaxation.
+/// A generated lattice: nodes (on a sheet, id `i * nj + j`), springs, faces, finite elements,
+/// and which nodes are held during the initial relaxation.
 #[derive(Clone, Debug)]
 pub struct Lattice {
-    /// Node counts along the two axes.
-    pub nodes: [usize; 2],
+    /// A sheet's node counts along its two axes; `None` for a block of tetrahedra.
+    pub sheet: Option<[usize; 2]>,
     /// The nodes as particles.
     pub particles: Vec<ParticleSpec>,
     /// Zero-rest-length springs to the 4 neighbours (if enabled).
@@ -17,11 +19,16 @@ pub struct Lattice {
     pub faces: Vec<Vec<usize>>,
     /// Nodes of the displaced block.
     pub block: Vec<bool>,
+    /// The finite elements' nodes: the sheet's triangles (its faces) or the block's tetrahedra.
+    pub elements: Vec<Vec<usize>>,
 }
 
 impl Lattice {
-    /// Builds the lattice in `dims` (2 or 3) dimensions.
+    /// Builds the lattice in `dims` (2 or 3; a block of tetrahedra 3) dimensions.
     pub fn new(spec: &LatticeSpec, dims: usize) -> Self {
+        if spec.is_block() {
+            return Self::tetrahedra(spec);
+        }
         let [ni, nj] = [spec.cells[0] + 1, spec.cells[1] + 1];
         let id = |i: usize, j: usize| i * nj + j;
         let (bside, offset) = spec.block.clone().unwrap_or((0, vec![0.0; dims]));
@@ -44,6 +51,7 @@ impl Lattice {
                     Pinned::None => false,
                     Pinned::Boundary => boundary,
                     Pinned::All => true,
+                    Pinned::Sides => i == 0 || i == ni - 1,
                 };
                 let mut rest = vec![0.0; dims];
                 rest[0] = i as f64 * spec.spacing;
@@ -91,14 +99,74 @@ impl Lattice {
                 }
             }
         }
-        Self { nodes: [ni, nj], particles, springs, faces, block }
+        let elements = if spec.elements == LatticeElements::Triangles { faces.clone() } else { Vec::new() };
+        Self { sheet: Some([ni, nj]), particles, springs, faces, block, elements }
+    }
+
+    /// The block of tetrahedra ([`TetBlock`]); its faces are its boundary triangles, and
+    /// `pinned = "boundary"` pins their nodes.
+    fn tetrahedra(spec: &LatticeSpec) -> Self {
+        let block = TetBlock::new(spec.cells, spec.spacing, spec.ball);
+        // cube cells split alike give every face to at most two tetrahedra (tested in mesh)
+        let faces = boundary(&block.tets).unwrap_or_default();
+        let mut on_boundary = vec![false; block.positions.len()];
+        for &n in faces.iter().flatten() {
+            on_boundary[n] = true;
+        }
+        let particles = block
+            .positions
+            .iter()
+            .zip(&on_boundary)
+            .map(|(p, &boundary)| {
+                let pinned = match spec.pinned {
+                    Pinned::None => false,
+                    Pinned::Boundary => boundary,
+                    Pinned::All => true,
+                    // a block has no columns (the scenario's checks reject it)
+                    Pinned::Sides => false,
+                };
+                ParticleSpec {
+                    position: p.to_vec(),
+                    velocity: vec![0.0; 3],
+                    mass: (!pinned).then_some(spec.mass),
+                    rest_position: Some(p.to_vec()),
+                }
+            })
+            .collect();
+        Self {
+            sheet: None,
+            block: vec![false; block.positions.len()],
+            particles,
+            springs: Vec::new(),
+            faces: faces.iter().map(|f| f.to_vec()).collect(),
+            elements: block.tets.iter().map(|t| t.to_vec()).collect(),
+        }
+    }
+
+    /// The node a plot follows by default: a sheet's centre node, or the block's node nearest
+    /// its nodes' mean.
+    pub fn centre(&self) -> usize {
+        if let Some([ni, nj]) = self.sheet {
+            return (ni / 2) * nj + nj / 2;
+        }
+        let n = self.particles.len().max(1) as f64;
+        let mean = self.particles.iter().fold([0.0; 3], |mut m, p| {
+            for (m, x) in m.iter_mut().zip(&p.position) {
+                *m += x / n;
+            }
+            m
+        });
+        let distance = |p: &ParticleSpec| p.position.iter().zip(mean).map(|(x, m)| (x - m).powi(2)).sum::<f64>();
+        (0..self.particles.len())
+            .min_by(|&a, &b| distance(&self.particles[a]).total_cmp(&distance(&self.particles[b])))
+            .unwrap_or(0)
     }
 
     /// `sweeps` Gauss-Seidel sweeps: every free interior node not `held` moves to the mean of
     /// its 4 neighbours (the quasi-static equilibrium of zero-rest-length springs); boundary
     /// nodes stay.
     pub fn relax(&self, positions: &mut [Vec<f64>], free: &[bool], held: &[bool], sweeps: usize) {
-        let [ni, nj] = self.nodes;
+        let Some([ni, nj]) = self.sheet else { return };
         for _ in 0..sweeps {
             // the boundary stays where it is, pinned or not (as the seed's sweeps run)
             for i in 1..ni.saturating_sub(1) {
@@ -126,13 +194,30 @@ impl Lattice {
         }
     }
 
+    /// The handles' prescribed state at `frame` (frames `frame_time` apart) for `motion =
+    /// "stretch"`: a node of the first or last column at `X + min(frame, frames) frame_time u`
+    /// with velocity `u` (that column's `stretch`) until `motion_frames`, then at rest there.
+    pub fn stretched(&self, spec: &LatticeSpec, id: usize, frame: usize, frame_time: f64) -> Option<[Vec<f64>; 2]> {
+        let [ni, nj] = self.sheet?;
+        let i = id / nj;
+        if spec.motion != Motion::Stretch || (i != 0 && i != ni - 1) {
+            return None;
+        }
+        let u = &spec.stretch[usize::from(i != 0)];
+        let rest = self.particles.get(id)?.rest_position.as_ref()?;
+        let t = frame.min(spec.motion_frames) as f64 * frame_time;
+        let moving = frame < spec.motion_frames;
+        let x = rest.iter().zip(u).map(|(x, u)| x + t * u).collect();
+        Some([x, u.iter().map(|&u| if moving { u } else { 0.0 }).collect()])
+    }
+
     /// Where the prescribed motion puts node `id` at `frame` (3D only): the seed's half-cylinder
     /// bend, angle = pi min(frame, frames) / frames, radius = length / angle.
     pub fn bent(&self, spec: &LatticeSpec, id: usize, frame: usize) -> Option<[f64; 3]> {
         if spec.motion != Motion::Bend {
             return None;
         }
-        let [ni, nj] = self.nodes;
+        let [ni, nj] = self.sheet?;
         let (i, j) = (id / nj, id % nj);
         let dx = spec.spacing;
         let angle = std::f64::consts::PI * frame.min(spec.motion_frames) as f64 / spec.motion_frames as f64;

@@ -8,6 +8,7 @@ pub mod build;
 pub mod exit;
 pub mod integrators;
 pub mod lattice;
+pub mod mesh;
 pub mod output;
 pub mod scenario;
 pub mod simulate;

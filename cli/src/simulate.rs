@@ -237,12 +237,19 @@ impl<S: Scalar, const D: usize> Stepper<'_, '_, S, D> {
             if let (Some(l), Some(spec)) = (&lattice, spec)
                 && spec.motion != Motion::None
             {
+                let frame_time = dt64 * scenario.output_every as f64;
                 for id in 0..l.particles.len() {
-                    if sys.is_pinned(id)
-                        && let Some(p) = l.bent(spec, id, frame)
-                    {
+                    if !sys.is_pinned(id) {
+                        continue;
+                    }
+                    if let Some(p) = l.bent(spec, id, frame) {
                         let x = vector::<S, D>(&p[..D], "lattice.motion")?;
                         sys.set_position(id, x).map_err(|e| library("lattice.motion", e))?;
+                    }
+                    if let Some([x, v]) = l.stretched(spec, id, frame, frame_time) {
+                        let (x, v) = (vector::<S, D>(&x, "lattice.motion")?, vector::<S, D>(&v, "lattice.stretch")?);
+                        sys.set_position(id, x).map_err(|e| library("lattice.motion", e))?;
+                        sys.set_velocity(id, v).map_err(|e| library("lattice.stretch", e))?;
                     }
                 }
             }

@@ -850,3 +850,104 @@ fn finite_elements_run_and_their_mistakes_are_named() {
         motes().arg("check").arg(&path).assert().code(2).stderr(predicate::str::contains(message));
     }
 }
+
+/// The middle column's height (largest minus smallest y of nodes `20 * 41 .. 21 * 41`) at each
+/// frame of a 40 x 40 sheet's CSV.
+fn middle_heights(rows: &[Vec<String>]) -> Vec<f64> {
+    let mut out = Vec::new();
+    for frame in rows.chunks(41 * 41) {
+        let ys: Vec<f64> = frame[20 * 41..21 * 41].iter().map(|r| r[4].parse().unwrap()).collect();
+        out.push(ys.iter().fold(f64::MIN, |a, &b| a.max(b)) - ys.iter().fold(f64::MAX, |a, &b| a.min(b)));
+    }
+    out
+}
+
+/// MembraneStretch through the tool (`pinned = "sides"`, `motion = "stretch"`), against what
+/// FE-DEMOS.md observed of the seed's C++ MembraneStretch1 (linear): the width 1 -> 1.4 over
+/// frames 1-10, the middle column 0.36 tall at frame 40, 0.95 at frame 100, 0.61 at frame 300.
+/// Tolerance 0.06, made of the seed's inexact solves (CG stopped at a residual of 1e-4 or 50
+/// iterations, one Newton step) and its handles keeping their velocity after they stop (which
+/// the Rayleigh term sees). Measured here: 0.386, 0.911, 0.625. The StVK and corotated
+/// variants take the same handles (their own demos are quasi-static) and must pinch in too.
+#[test]
+fn membrane_stretch_matches_the_seeds_observations() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("s.csv");
+    motes().args(["run", "--quiet", "--csv"]).arg(&csv).arg(scenario("membrane-stretch1")).assert().success();
+    let rows = csv_rows(&csv);
+    assert_eq!(rows.len(), 301 * 41 * 41);
+    let width = |frame: usize| {
+        let xs: Vec<f64> = rows[frame * 1681..(frame + 1) * 1681].iter().map(|r| r[3].parse().unwrap()).collect();
+        xs.iter().fold(f64::MIN, |a, &b| a.max(b)) - xs.iter().fold(f64::MAX, |a, &b| a.min(b))
+    };
+    assert!((width(0) - 1.0).abs() < 1e-6 && (width(10) - 1.4).abs() < 1e-6, "{} {}", width(0), width(10));
+    assert!((width(300) - 1.4).abs() < 1e-6, "the handles stay where they stopped");
+    let h = middle_heights(&rows);
+    for (frame, seed) in [(40, 0.36), (100, 0.95), (300, 0.61)] {
+        assert!((h[frame] - seed).abs() < 0.06, "frame {frame}: {} against the seed's {seed}", h[frame]);
+    }
+    // the other models, 60 frames: pinched in at frame 40 as the linear one is
+    for n in [2, 3] {
+        motes()
+            .args(["run", "--quiet", "--set", "simulation.steps=60", "--csv"])
+            .arg(&csv)
+            .arg(scenario(&format!("membrane-stretch{n}")))
+            .assert()
+            .success();
+        let h = middle_heights(&csv_rows(&csv));
+        assert!(h[40] < 0.5 && h[60] > h[40], "stretch{n}: {} then {}", h[40], h[60]);
+    }
+    // linear in Q16.16, 40 frames: the same pinch
+    motes()
+        .args(["run", "--quiet", "--set", "simulation.scalar=\"q16.16\"", "--set", "simulation.steps=40", "--csv"])
+        .arg(&csv)
+        .arg(scenario("membrane-stretch1"))
+        .assert()
+        .success();
+    let q = middle_heights(&csv_rows(&csv));
+    assert!((q[40] - h[40]).abs() < 0.01, "Q16.16 {} against f32 {}", q[40], h[40]);
+}
+
+/// The seed's Demo3D ball through the tool: its USD is the boundary surface (2364 triangles
+/// over all 2752 nodes, as FE-DEMOS.md counts them) and, with a smaller ball (3 cells), the
+/// falling elastic body, unstressed, translates as one: every node follows backward Euler's
+/// free fall `g h^2 n (n + 1) / 2` to 1e-3 of the drop (the accepted Newton residual, in f32,
+/// summed over the steps). Its solve failed to converge in f32 before the implicit solver
+/// accepted the force's own rounding floor.
+/// A tetrahedral lattice's sheet-only options are named.
+#[test]
+fn tetrahedral_blocks_run_and_write_their_boundary() {
+    let dir = tempfile::tempdir().unwrap();
+    let usd = dir.path().join("ball.usda");
+    let demo = scenario("demo3d");
+    motes().args(["run", "--quiet", "--set", "simulation.steps=0", "--usd"]).arg(&usd).arg(&demo).assert().success();
+    let text = std::fs::read_to_string(&usd).unwrap();
+    assert!(text.contains("def Mesh \"MeshBoundarySurface\""));
+    let counts = text.lines().find(|l| l.contains("faceVertexCounts")).unwrap();
+    assert_eq!(counts.matches('3').count(), 2364);
+    let frame0 = text.lines().find(|l| l.trim_start().starts_with("0: [(")).unwrap();
+    assert_eq!(frame0.matches('(').count(), 2752);
+    let csv = dir.path().join("ball.csv");
+    motes().args(["run", "--quiet", "--set", "lattice.ball=3", "--csv"]).arg(&csv).arg(&demo).assert().success();
+    let rows = csv_rows(&csv);
+    let nodes = rows.iter().filter(|r| r[0] == "0").count();
+    assert_eq!(rows.len(), 11 * nodes);
+    for (i, row) in rows.iter().enumerate() {
+        let (n, start) = ((i / nodes) as f64, &rows[i % nodes]);
+        let fell = start[5].parse::<f64>().unwrap() - row[5].parse::<f64>().unwrap();
+        let want = 9.81 * 0.04 * 0.04 * n * (n + 1.0) / 2.0;
+        assert!((fell - want).abs() <= 1e-3 * want.max(0.01), "frame {n} node {}: fell {fell}, not {want}", row[2]);
+    }
+    let cases = [
+        ("ball = 8", "ball = 8\nsprings = true", "lattice.springs: not for a block of tetrahedra"),
+        ("pinned = \"none\"", "pinned = \"sides\"", "lattice.pinned: \"sides\" are a sheet's"),
+        ("cells = [20, 20, 20]", "cells = [20, 20]", "lattice.cells: must have 3 numbers"),
+        ("dimensions = 3", "dimensions = 2", "lattice.elements: tetrahedra need simulation.dimensions = 3"),
+    ];
+    let text = std::fs::read_to_string(&demo).unwrap();
+    for (from, to, message) in cases {
+        assert!(text.contains(from), "{from}");
+        let path = write(dir.path(), "bad.toml", &text.replacen(from, to, 1));
+        motes().arg("check").arg(&path).assert().code(2).stderr(predicate::str::contains(message));
+    }
+}

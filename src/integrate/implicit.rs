@@ -4,7 +4,7 @@
 
 use super::{Integrator, Scheme, Workspace, axpy, buffers, commit, halve, overflow};
 use crate::vector::{add_scaled, dot, scale, sub};
-use crate::{Force, JacobianProduct, Scalar, State, StepError};
+use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 
 /// Iteration caps and tolerances of the implicit solve.
 ///
@@ -116,16 +116,15 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let mut resolved = false;
     // Newton steps in a row that did not reduce the residual.
     let mut stalls = 0;
+    let noise = force_noise(frozen, forces, h, r);
+    let acceptable = |speed: S| settings.tolerance.checked_mul(speed).map(|t| if noise > t { noise } else { t });
     for iteration in 0..=settings.newton_iterations {
         let worst = match residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r]) {
             Ok((worst, speed)) => {
                 // Converged: within the residual's rounding floor, or after a correction at the
                 // resolution; at the iteration cap, within the tolerance.
                 let last = iteration == settings.newton_iterations;
-                if resolved
-                    || worst == S::ZERO
-                    || (last && worst <= settings.tolerance.checked_mul(speed).ok_or(none)?)
-                {
+                if resolved || worst == S::ZERO || (last && worst <= acceptable(speed).ok_or(none)?) {
                     return Ok(iteration);
                 }
                 Some(worst)
@@ -155,7 +154,7 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             // at the resolution that fails above the tolerance means the solver cannot reach
             // it here.
             let speed = speed_of(vn).ok_or(none)?;
-            let noise = settings.tolerance.checked_mul(speed).ok_or(none)?;
+            let noise = acceptable(speed).ok_or(none)?;
             let resolution = largest(dv).is_some_and(|l| l <= S::EPSILON.checked_mul(speed).unwrap_or(l));
             if stalls >= 4 || resolution {
                 if best <= noise {
@@ -216,6 +215,35 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         }
     }
     Err(StepError::NotConverged { iterations: settings.newton_iterations })
+}
+
+/// The rounding of the force itself in velocity units, `max_i h eps_x B_i / m_i`: the start
+/// state's positions are known to `eps_x` (floats: `eps max(1, max |x_j|)`, half a unit of
+/// their magnitude twice over; fixed point: `eps`), and that moves force row `i` by up to its
+/// [`Force::row_bounds`] `B_i` (`sum_j |df_i/dx_j|`). A residual below it cannot be resolved
+/// in the scalar (a light node among stiff elements in f32), so a stagnated solve accepts it as
+/// it accepts `tolerance`. Zero when a bound overflows (then only `tolerance` counts). Uses
+/// `rows` as scratch.
+fn force_noise<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
+    frozen: Frozen<'_, S, D>,
+    forces: &F,
+    h: S,
+    rows: &mut [[S; D]],
+) -> S {
+    let Frozen { position, velocity, mass, inv_mass } = frozen;
+    let Some(rows) = rows.as_flattened_mut().get_mut(..position.len()) else { return S::ZERO };
+    rows.fill(S::ZERO);
+    // a bound that overflows (a stiff force in a narrow format) leaves only `tolerance`; the
+    // residual evaluation reports the force's own errors
+    if forces.row_bounds(&State { position, velocity, mass }, Derivative::Position, rows).is_err() {
+        return S::ZERO;
+    }
+    let eps = if S::IS_FIXED { Some(S::EPSILON) } else { speed_of(position).and_then(|x| S::EPSILON.checked_mul(x)) };
+    let noise = rows.iter().zip(inv_mass).try_fold(S::ZERO, |worst, (&b, &w)| {
+        let n = eps?.checked_mul(h)?.checked_mul(b)?.checked_mul(w)?;
+        Some(if n > worst { n } else { worst })
+    });
+    noise.unwrap_or(S::ZERO)
 }
 
 /// The Newton residual at the iterate `vn`: writes `xn = x + h vn`, `f = f(xn, vn)` and

@@ -461,3 +461,119 @@ fn forces_match_an_independent_implementation() {
     assert!(f32_worst.0 <= 5e-6 && f32_worst.1 <= 2e-7, "f32 {f32_worst:?}");
     assert!(q16_worst.0 <= 24.0 && q16_worst.1 <= 12.0, "q16.16 {q16_worst:?}");
 }
+
+/// A block of `n^3` cube cells of side `dx`, node `(i, j, k)` = id `(i (n + 1) + j) (n + 1) + k`,
+/// each cell split as [`cube`] splits the unit cube.
+fn block(n: u32, dx: f64) -> (Vec<[f64; 3]>, Vec<[u32; 4]>) {
+    let m = n + 1;
+    let id = |i: u32, j: u32, k: u32| (i * m + j) * m + k;
+    let rest = (0..m)
+        .flat_map(|i| (0..m).flat_map(move |j| (0..m).map(move |k| [i, j, k].map(|c| f64::from(c) * dx))))
+        .collect();
+    let (_, cell) = cube();
+    let mut tets = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                // corner `4a + 2b + c` of the unit cube is node (i + a, j + b, k + c)
+                let corner = |c: u32| id(i + (c >> 2), j + ((c >> 1) & 1), k + (c & 1));
+                tets.extend(cell.iter().map(|t| t.map(corner)));
+            }
+        }
+    }
+    (rest, tets)
+}
+
+/// The free fall of an elastic block under backward Euler: the elements' forces (and their
+/// Rayleigh damping) sum to zero, so the centre of mass falls exactly as one particle does,
+/// `z(n) = z(0) - g h^2 n (n + 1) / 2`, with density 0.1 (corner nodes of 8e-6 among elements
+/// of stiffness mu = 5). Tolerance on the drop: 1e-3 of it in f32, made of the accepted Newton
+/// residual (at most 2.4e-5 in velocity a step, or the force's own rounding floor) summed over
+/// the steps; 1e-9 in f64. (The tool's test of the shipped Demo3D ball covers the case whose
+/// solve failed before the rounding floor was accepted.)
+fn light_block_falls_freely<S: Scalar>(tol: f64) {
+    let (rest, tets) = block(3, 0.1);
+    // placed where the seed's Demo3D ball is, around (1, 1, 1): f32 rounds positions there to
+    // 6e-8 (near 0, far finer)
+    let rest: Vec<[f64; 3]> = rest.iter().map(|p| p.map(|c| c + 1.0)).collect();
+    let els = elements::<S, 3, 4>(&rest, &tets);
+    let material = Material::new(Model::Corotated, s::<S>(5.0), s::<S>(4.0)).unwrap().with_rayleigh(s(0.05)).unwrap();
+    let fem = FiniteElements::new(material, els).unwrap();
+    let mut masses = vec![0.0; rest.len()];
+    FiniteElements::new(Material::new(Model::Corotated, 5.0, 4.0).unwrap(), elements::<f64, 3, 4>(&rest, &tets))
+        .unwrap()
+        .lumped_masses(0.1, &mut masses)
+        .unwrap();
+    let particles: Vec<Particle<S, 3>> =
+        rest.iter().zip(&masses).map(|(p, &m)| Particle::free(p.map(s::<S>), [S::ZERO; 3], s(m)).unwrap()).collect();
+    let gravity = motes::Gravity::new([S::ZERO, S::ZERO, s(-9.81)]).unwrap();
+    let mut sys = DynSystem::new(&particles, (fem, gravity)).unwrap();
+    let total: f64 = masses.iter().sum();
+    let centre = |sys: &DynSystem<S, _, 3>| {
+        sys.positions().iter().zip(&masses).map(|(p, m)| p[2].to_f64() * m).sum::<f64>() / total
+    };
+    let (z0, h) = (centre(&sys), 0.04);
+    let mut solver = BackwardEuler::new(SolverSettings::default());
+    for n in 1..=10 {
+        sys.step(&mut solver, s(h)).unwrap_or_else(|e| panic!("{}: step {n}: {e}", S::NAME));
+        let want = 9.81 * h * h * f64::from(n * (n + 1)) / 2.0;
+        let drop = z0 - centre(&sys);
+        assert!((drop - want).abs() <= tol * want, "{}: step {n}: fell {drop}, not {want}", S::NAME);
+    }
+}
+
+#[test]
+fn light_blocks_fall_freely() {
+    light_block_falls_freely::<f64>(1e-9);
+    light_block_falls_freely::<f32>(1e-3);
+}
+
+/// Backward Euler on a stiff membrane (mu = lambda = 1e4) at 100 times the explicit limit the
+/// advisor gives (symplectic Euler's, `2 / omega_max`): every step succeeds, the total energy
+/// never rises beyond rounding (backward Euler dissipates on a convex energy: linear, and
+/// corotated near rest), it falls to under a tenth, and the
+/// nodes stay within the jiggle of their rest place.
+#[test]
+fn stiff_membranes_step_far_beyond_the_explicit_limit() {
+    fn check<S: Scalar>(model: Model) {
+        let (rest, tris) = sheet(6, 0.25);
+        let els = elements::<S, 2, 3>(&rest, &tris);
+        let fem = FiniteElements::new(Material::new(model, s::<S>(1e4), s::<S>(1e4)).unwrap(), els).unwrap();
+        let mut masses = vec![0.0; rest.len()];
+        FiniteElements::new(Material::new(model, 1.0, 1.0).unwrap(), elements::<f64, 2, 3>(&rest, &tris))
+            .unwrap()
+            .lumped_masses(100.0, &mut masses)
+            .unwrap();
+        let mut seed = 11;
+        let x = jiggle(&rest, 0.05, &mut seed);
+        let particles: Vec<Particle<S, 2>> =
+            x.iter().zip(&masses).map(|(p, &m)| Particle::free(p.map(s::<S>), [S::ZERO; 2], s(m)).unwrap()).collect();
+        let mut sys = DynSystem::new(&particles, fem).unwrap();
+        // the explicit limit of the undamped membrane: symplectic Euler's 2 / omega_max
+        let limit = sys.stable_dt::<motes::SymplecticEuler>().unwrap();
+        assert!(limit.is_finite() && limit < 0.1, "{limit}");
+        let dt = s::<S>(100.0 * limit);
+        let mut solver = BackwardEuler::new(SolverSettings::default());
+        let start = sys.diagnostics().unwrap().total.to_f64();
+        let mut energy = start;
+        for n in 0..50 {
+            sys.step(&mut solver, dt).unwrap_or_else(|e| panic!("{} {model:?}: step {n}: {e}", S::NAME));
+            let now = sys.diagnostics().unwrap().total.to_f64();
+            // rising by at most the rounding of energies summed at the start's magnitude
+            assert!(
+                now <= energy + 16.0 * S::EPSILON.to_f64() * start,
+                "{} {model:?}: step {n}: {energy} -> {now}",
+                S::NAME
+            );
+            energy = now;
+        }
+        assert!(energy < 0.1 * start, "{} {model:?}: {start} -> {energy}", S::NAME);
+        for (p, r) in sys.positions().iter().zip(&rest) {
+            assert!(p.iter().zip(r).all(|(p, r)| (p.to_f64() - r).abs() < 0.1), "{} {model:?}", S::NAME);
+        }
+    }
+    for model in [Model::Linear, Model::Corotated] {
+        check::<f64>(model);
+        check::<f32>(model);
+    }
+}

@@ -27,7 +27,7 @@ impl Shape {
     /// A lattice's grid (every node, or every s-th so that at most [`MAX_SIDE`] are drawn per
     /// axis, the last row and column always), or every particle as a dot.
     pub fn of(lattice: Option<&Lattice>, particles: usize, dims: usize) -> Self {
-        let Some(l) = lattice else {
+        let Some([ni, nj]) = lattice.and_then(|l| l.sheet) else {
             return Self { nodes: (0..particles.min(MAX_SIDE * MAX_SIDE)).collect(), edges: Vec::new(), dims };
         };
         let axis = |n: usize| -> Vec<usize> {
@@ -38,13 +38,13 @@ impl Shape {
             }
             picked
         };
-        let (rows, cols) = (axis(l.nodes[0]), axis(l.nodes[1]));
+        let (rows, cols) = (axis(ni), axis(nj));
         let mut nodes = Vec::with_capacity(rows.len() * cols.len());
         let mut edges = Vec::new();
         for (a, &i) in rows.iter().enumerate() {
             for (b, &j) in cols.iter().enumerate() {
                 let here = nodes.len();
-                nodes.push(i * l.nodes[1] + j);
+                nodes.push(i * nj + j);
                 if b > 0 {
                     edges.push((here - 1, here));
                 }
@@ -255,11 +255,11 @@ pub fn backend_in_words(e: &(dyn std::error::Error + 'static)) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::{Faces, LatticeSpec, Motion, Pinned};
+    use crate::scenario::{Faces, LatticeElements, LatticeSpec, Motion, Pinned};
 
     fn lattice(cells: usize) -> Lattice {
         let spec = LatticeSpec {
-            cells: [cells, cells],
+            cells: [cells, cells, 0],
             spacing: 0.1,
             faces: Faces::Quads,
             springs: true,
@@ -272,7 +272,9 @@ mod tests {
             relax_each_frame: 0,
             motion: Motion::None,
             motion_frames: 1,
-            elements: false,
+            elements: LatticeElements::None,
+            ball: None,
+            stretch: [vec![0.0; 3], vec![0.0; 3]],
         };
         Lattice::new(&spec, 3)
     }

@@ -97,7 +97,7 @@ impl PlotRecorder {
         drop(super::file::AtomicFile::create(path)?);
         let chosen: Vec<usize> = match (&scenario.plot, lattice) {
             (Some(list), _) => list.iter().copied().filter(|&p| p < particles).collect(),
-            (None, Some(l)) => vec![(l.nodes[0] / 2) * l.nodes[1] + l.nodes[1] / 2],
+            (None, Some(l)) => vec![l.centre()],
             (None, None) => (0..particles.min(3)).collect(),
         };
         let last = frames.saturating_sub(1);

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use super::OutputError;
 use super::file::AtomicFile;
 use crate::lattice::Lattice;
+use crate::mesh::boundary;
 use crate::scenario::Scenario;
 
 /// The width of every point of a `Points` prim (scene units).
@@ -21,6 +22,37 @@ fn list<T: std::fmt::Display>(s: &mut String, items: impl Iterator<Item = T>) {
     for (i, x) in items.enumerate() {
         let _ = if i == 0 { write!(s, "{x}") } else { write!(s, ", {x}") };
     }
+}
+
+/// What a `Mesh` prim shows.
+struct Surface {
+    /// `MeshSurface` (a sheet's faces, 2D elements) or `MeshBoundarySurface` (the boundary of
+    /// tetrahedra), as the seed repository names them.
+    prim: &'static str,
+    faces: Vec<Vec<usize>>,
+    /// Points written per frame: a lattice's nodes, or every particle when `[[element]]`s
+    /// may use any of them.
+    points: usize,
+}
+
+/// The scenario's surface: a lattice's faces, and the `[[element]]`s' triangles (2D) or their
+/// boundary triangles (3D); `None` (a `Points` prim) when it has neither.
+fn surface(scenario: &Scenario, lattice: Option<&Lattice>, particles: usize) -> Option<Surface> {
+    let mut faces = lattice.map(|l| l.faces.clone()).unwrap_or_default();
+    let tetrahedra =
+        scenario.dimensions == 3 && (!scenario.elements.is_empty() || lattice.is_some_and(|l| l.sheet.is_none()));
+    let prim = if tetrahedra { "MeshBoundarySurface" } else { "MeshSurface" };
+    if scenario.elements.is_empty() {
+        return lattice.map(|l| Surface { prim, faces, points: l.particles.len() });
+    }
+    if scenario.dimensions == 2 {
+        faces.extend(scenario.elements.iter().cloned());
+    } else {
+        let tets: Vec<[usize; 4]> = scenario.elements.iter().map(|e| [e[0], e[1], e[2], e[3]]).collect();
+        // the scenario's checks rejected a face shared by more than two tetrahedra
+        faces.extend(boundary(&tets).unwrap_or_default().iter().map(|f| f.to_vec()));
+    }
+    Some(Surface { prim, faces, points: particles })
 }
 
 /// A USD file being written: a `Mesh` with the lattice's faces, or `Points`.
@@ -50,7 +82,11 @@ impl UsdWriter {
     ) -> Result<Self, OutputError> {
         let mut file = AtomicFile::create(path)?;
         let fps = 1.0 / (scenario.dt * scenario.output_every as f64);
-        let prim = if lattice.is_some() { "MeshSurface" } else { "Particles" };
+        let mesh = surface(scenario, lattice, particles);
+        let prim = match &mesh {
+            Some(m) => m.prim,
+            None => "Particles",
+        };
         // 2D scenarios lie in the x-y plane with gravity along -y: y is up there.
         let up = if scenario.dimensions == 2 { "Y" } else { "Z" };
         let head = format!("#usda 1.0\n(\n    defaultPrim = \"{prim}\"\n    startTimeCode = 0\n    endTimeCode = ");
@@ -58,16 +94,16 @@ impl UsdWriter {
         let end_offset = head.len() as u64;
         let mut s = " ".repeat(END_FIELD);
         let _ = write!(s, "\n    timeCodesPerSecond = {fps}\n    metersPerUnit = 1\n    upAxis = \"{up}\"\n)\n\n");
-        let (count, radius) = match lattice {
-            Some(l) => {
+        let (count, radius) = match mesh {
+            Some(m) => {
                 let _ = writeln!(s, "def Mesh \"{prim}\"\n{{");
                 s.push_str("    int[] faceVertexCounts = [");
-                list(&mut s, l.faces.iter().map(Vec::len));
+                list(&mut s, m.faces.iter().map(Vec::len));
                 s.push_str("]\n    int[] faceVertexIndices = [");
-                list(&mut s, l.faces.iter().flatten().copied());
+                list(&mut s, m.faces.iter().flatten().copied());
                 s.push_str("]\n");
                 let _ = writeln!(s, "    uniform token subdivisionScheme = \"none\"");
-                (l.particles.len(), 0.0)
+                (m.points, 0.0)
             }
             None => {
                 let _ = writeln!(s, "def Points \"{prim}\"\n{{");

@@ -139,6 +139,8 @@ pub enum Pinned {
     Boundary,
     /// Every node (purely prescribed motion).
     All,
+    /// The first and last columns of a sheet (`i = 0` and `i = cells[0]`): the seed's handles.
+    Sides,
 }
 
 /// Prescribed motion of pinned lattice nodes.
@@ -148,13 +150,16 @@ pub enum Motion {
     None,
     /// The seed's half-cylinder bend: at frame f the sheet is bent by the angle pi f / frames.
     Bend,
+    /// The seed's handles pulled apart: the pinned nodes of the first and last columns move
+    /// with the velocities `stretch` for `motion_frames` frames, then stop.
+    Stretch,
 }
 
 /// A validated `[lattice]` section.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LatticeSpec {
-    /// Cells along the two lattice axes (nodes = cells + 1).
-    pub cells: [usize; 2],
+    /// Cells along the lattice's axes (nodes = cells + 1); the third is 0 for a sheet.
+    pub cells: [usize; 3],
     /// Grid spacing.
     pub spacing: f64,
     /// Output faces.
@@ -177,10 +182,44 @@ pub struct LatticeSpec {
     pub relax_each_frame: usize,
     /// Prescribed motion of the pinned nodes.
     pub motion: Motion,
-    /// Frames over which the bend completes.
+    /// Frames over which the bend completes, or the handles move.
     pub motion_frames: usize,
-    /// Finite-element triangles on the cells (each split in two, as the faces are).
-    pub elements: bool,
+    /// The velocities of the first and last columns' handles (`motion = "stretch"`).
+    pub stretch: [Vec<f64>; 2],
+    /// Finite elements on the cells.
+    pub elements: LatticeElements,
+    /// A tetrahedral block keeps the cells whose corner index lies within this many cells of
+    /// the block's centre (the seed's Demo3D ball); `None`: every cell.
+    pub ball: Option<f64>,
+}
+
+impl LatticeSpec {
+    /// Whether the lattice is a block of tetrahedra (otherwise a sheet).
+    pub fn is_block(&self) -> bool {
+        self.elements == LatticeElements::Tetrahedra
+    }
+
+    /// The number of nodes the lattice makes.
+    pub fn node_count(&self) -> usize {
+        if self.is_block() && self.ball.is_some() {
+            crate::mesh::TetBlock::new(self.cells, self.spacing, self.ball).positions.len()
+        } else if self.is_block() {
+            self.cells.iter().map(|c| c + 1).product()
+        } else {
+            (self.cells[0] + 1) * (self.cells[1] + 1)
+        }
+    }
+}
+
+/// Finite elements a lattice carries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LatticeElements {
+    /// None (springs or nothing).
+    None,
+    /// A sheet's two triangles per cell, in the order of its faces.
+    Triangles,
+    /// A block's six tetrahedra per cube cell (`cells` has three numbers).
+    Tetrahedra,
 }
 
 /// A validated scenario.

@@ -117,6 +117,8 @@ pub(super) struct RawLattice {
     pub(super) motion: Option<Spanned<String>>,
     pub(super) motion_frames: Option<Spanned<i64>>,
     pub(super) elements: Option<Spanned<String>>,
+    pub(super) ball: Option<Spanned<f64>>,
+    pub(super) stretch: Option<Spanned<Vec<Vec<f64>>>>,
 }
 
 #[derive(Deserialize, Debug)]

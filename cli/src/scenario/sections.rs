@@ -9,8 +9,8 @@ use super::raw::{
 };
 use super::source::Source;
 use super::{
-    AnchorSpec, Faces, LatticeSpec, MaterialSpec, Motion, ParticleSpec, Pinned, ScalarKind, Scenario, ScenarioError,
-    SpringSpec,
+    AnchorSpec, Faces, LatticeElements, LatticeSpec, MaterialSpec, Motion, ParticleSpec, Pinned, ScalarKind, Scenario,
+    ScenarioError, SpringSpec,
 };
 
 /// Parses and validates a scenario.
@@ -26,7 +26,7 @@ pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> 
     let material = raw.material.as_ref().map(|m| material(&src, m, dims)).transpose()?;
     let density = material.as_ref().is_some_and(|m| m.density.is_some());
     let lattice = raw.lattice.as_ref().map(|l| lattice(&src, l, dims, density)).transpose()?;
-    let nodes = lattice.as_ref().map_or(0, |l| (l.cells[0] + 1) * (l.cells[1] + 1));
+    let nodes = lattice.as_ref().map_or(0, LatticeSpec::node_count);
     let particles = particles(&src, &raw.particle, dims, density)?;
     let count = nodes + particles.len();
     if count == 0 {
@@ -38,7 +38,7 @@ pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> 
     }
     let index = Indexer { src: &src, count };
     let elements = elements(&index, &raw.element, dims)?;
-    let lattice_elements = lattice.as_ref().is_some_and(|l| l.elements);
+    let lattice_elements = lattice.as_ref().is_some_and(|l| l.elements != LatticeElements::None);
     match (&raw.material, elements.is_empty() && !lattice_elements) {
         (None, false) => {
             let span = raw.element.first().map_or(raw.simulation.span(), Spanned::span);
@@ -120,6 +120,17 @@ fn elements(
             ids.push(index.index(&Spanned::new(nodes.span(), *n), format!("element[{i}].nodes[{k}]"))?);
         }
         out.push(ids);
+    }
+    if dims == 3 {
+        let tets: Vec<[usize; 4]> = out.iter().map(|e| [e[0], e[1], e[2], e[3]]).collect();
+        if let Err(face) = crate::mesh::boundary(&tets) {
+            let span = raw.first().map_or(0..0, Spanned::span);
+            return index.src.err(
+                span,
+                "element",
+                format!("the face {face:?} is shared by more than two tetrahedra (the mesh overlaps itself)"),
+            );
+        }
     }
     Ok(out)
 }
@@ -284,14 +295,70 @@ fn lattice(
     if dims < 2 {
         return src.err(l.span(), "lattice", "a lattice needs simulation.dimensions = 2 or 3");
     }
+    let elements = match &raw.elements {
+        Some(e) => src.choice(
+            e,
+            "lattice.elements",
+            &[
+                ("none", LatticeElements::None),
+                ("triangles", LatticeElements::Triangles),
+                ("tetrahedra", LatticeElements::Tetrahedra),
+            ],
+        )?,
+        None => LatticeElements::None,
+    };
+    let block3 = elements == LatticeElements::Tetrahedra;
+    if let (Some(e), true) = (&raw.elements, block3 && dims != 3) {
+        return src.err(e.span(), "lattice.elements", "tetrahedra need simulation.dimensions = 3");
+    }
     let cells = raw.cells.get_ref();
-    if cells.len() != 2 {
-        return src.err(raw.cells.span(), "lattice.cells", format!("must have 2 numbers (got {})", cells.len()));
+    let (axes, largest) = if block3 { (3, 100) } else { (2, 4000) };
+    if cells.len() != axes {
+        let what = if block3 { "3 numbers for a block of tetrahedra" } else { "2 numbers" };
+        return src.err(raw.cells.span(), "lattice.cells", format!("must have {what} (got {})", cells.len()));
     }
-    let mut c = [0usize; 2];
+    let mut c = [0usize; 3];
     for (k, v) in cells.iter().enumerate() {
-        c[k] = src.count(&Spanned::new(raw.cells.span(), *v), &format!("lattice.cells[{k}]"), 1, 4000)?;
+        c[k] = src.count(&Spanned::new(raw.cells.span(), *v), &format!("lattice.cells[{k}]"), 1, largest)?;
     }
+    if block3 {
+        // a block is made of its cells' tetrahedra only
+        let sheet_only = [
+            ("lattice.springs", raw.springs.as_ref().map(Spanned::span)),
+            ("lattice.block", raw.block.as_ref().map(Spanned::span)),
+            ("lattice.relax", raw.relax.as_ref().map(Spanned::span)),
+            ("lattice.relax_each_frame", raw.relax_each_frame.as_ref().map(Spanned::span)),
+            ("lattice.motion", raw.motion.as_ref().map(Spanned::span)),
+            ("lattice.faces", raw.faces.as_ref().map(Spanned::span)),
+        ];
+        if let Some((field, Some(span))) = sheet_only.into_iter().find(|(_, s)| s.is_some()) {
+            return src.err(span, field, "not for a block of tetrahedra (a sheet's option)");
+        }
+        if let Some(p) = raw.pinned.as_ref().filter(|p| p.get_ref() == "sides") {
+            return src.err(p.span(), "lattice.pinned", "\"sides\" are a sheet's first and last columns");
+        }
+    }
+    let stretch = match (&raw.stretch, raw.motion.as_ref().map(Spanned::get_ref).map(String::as_str)) {
+        (Some(v), Some("stretch")) => {
+            let pair = v.get_ref();
+            if pair.len() != 2 {
+                return src.err(v.span(), "lattice.stretch", "must have 2 velocities (first and last column)");
+            }
+            let one =
+                |k: usize| src.vector(&Spanned::new(v.span(), pair[k].clone()), &format!("lattice.stretch[{k}]"), dims);
+            [one(0)?, one(1)?]
+        }
+        (Some(v), _) => return src.err(v.span(), "lattice.stretch", "only with motion = \"stretch\""),
+        (None, Some("stretch")) => {
+            return src.err(l.span(), "lattice.stretch", "missing: motion = \"stretch\" needs the handles' velocities");
+        }
+        (None, _) => [vec![0.0; dims], vec![0.0; dims]],
+    };
+    let ball = match &raw.ball {
+        Some(b) if !block3 => return src.err(b.span(), "lattice.ball", "only for elements = \"tetrahedra\""),
+        Some(b) => Some(src.positive(b, "lattice.ball")?),
+        None => None,
+    };
     let opt = |v: &Option<Spanned<f64>>, name: &str, default: f64| {
         v.as_ref().map_or(Ok(default), |v| src.non_negative(v, &format!("lattice.{name}")))
     };
@@ -308,11 +375,7 @@ fn lattice(
         }
         None => None,
     };
-    let elements = match &raw.elements {
-        Some(e) => src.choice(e, "lattice.elements", &[("none", false), ("triangles", true)])?,
-        None => false,
-    };
-    if let (Some(f), true) = (&raw.faces, elements)
+    if let (Some(f), LatticeElements::Triangles) = (&raw.faces, elements)
         && f.get_ref() != "triangles"
     {
         return src.err(f.span(), "lattice.faces", "the elements' faces are triangles");
@@ -334,11 +397,11 @@ fn lattice(
         spacing: src.positive(&raw.spacing, "lattice.spacing")?,
         faces: match &raw.faces {
             Some(f) => src.choice(f, "lattice.faces", &[("quads", Faces::Quads), ("triangles", Faces::Triangles)])?,
-            None if elements => Faces::Triangles,
+            None if elements != LatticeElements::None => Faces::Triangles,
             None => Faces::Quads,
         },
         // with elements, the neighbour springs only when asked for
-        springs: raw.springs.as_ref().map_or(!elements, |s| *s.get_ref()),
+        springs: raw.springs.as_ref().map_or(elements == LatticeElements::None, |s| *s.get_ref()),
         stiffness: opt(&raw.stiffness, "stiffness", 1.0)?,
         damping: opt(&raw.damping, "damping", 0.0)?,
         mass,
@@ -346,7 +409,12 @@ fn lattice(
             Some(p) => src.choice(
                 p,
                 "lattice.pinned",
-                &[("none", Pinned::None), ("boundary", Pinned::Boundary), ("all", Pinned::All)],
+                &[
+                    ("none", Pinned::None),
+                    ("boundary", Pinned::Boundary),
+                    ("all", Pinned::All),
+                    ("sides", Pinned::Sides),
+                ],
             )?,
             None => Pinned::Boundary,
         },
@@ -357,7 +425,11 @@ fn lattice(
             .as_ref()
             .map_or(Ok(0), |r| src.count(r, "lattice.relax_each_frame", 0, 1_000_000))?,
         motion: match &raw.motion {
-            Some(m) => src.choice(m, "lattice.motion", &[("none", Motion::None), ("bend", Motion::Bend)])?,
+            Some(m) => src.choice(
+                m,
+                "lattice.motion",
+                &[("none", Motion::None), ("bend", Motion::Bend), ("stretch", Motion::Stretch)],
+            )?,
             None => Motion::None,
         },
         motion_frames: raw
@@ -365,5 +437,7 @@ fn lattice(
             .as_ref()
             .map_or(Ok(50), |r| src.count(r, "lattice.motion_frames", 1, 1_000_000))?,
         elements,
+        ball,
+        stretch,
     })
 }
