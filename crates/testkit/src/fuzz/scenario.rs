@@ -20,7 +20,7 @@ pub fn check_text(text: &str, overrides: &[String]) {
     match scenario::parse_with_overrides(text, overrides, "fuzz") {
         Err(e) => named(&e),
         Ok(mut s) => {
-            let nodes = s.lattice.as_ref().map_or(0, |l| (l.cells[0] + 1) * (l.cells[1] + 1));
+            let nodes = s.lattice.as_ref().map_or(0, |l| l.node_count());
             if nodes + s.particles.len() > 2000 {
                 return;
             }
@@ -78,6 +78,9 @@ const KEYS: [(&str, &[&str]); 9] = [
             "relax_each_frame",
             "motion",
             "motion_frames",
+            "elements",
+            "ball",
+            "stretch",
         ],
     ),
     ("plot", &["particles"]),
