@@ -25,7 +25,11 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// - or Newton stagnates (four iterations, halvings included, without reducing the residual,
 ///   or a correction halved down to one unit that does not; the floor is then the rounding of
 ///   the forces themselves, e.g. `l - L` of a stiff spring with rest length) at a residual of
-///   at most `tolerance` (times `max(1, max |v'_i|)` in floats): the best iterate is the step.
+///   at most `tolerance` (times `max(1, max |v'_i|)` in floats) or at most the force's own
+///   rounding floor, `max_i h eps_x B_i / m_i` with `B_i` the [`Force::row_bounds`] of `df/dx`
+///   at the step's start and `eps_x` the positions' resolution (`eps max(1, max |x_j|)` in
+///   floats, `eps` in fixed point), whichever is larger: the best iterate is the step. The
+///   floor matters for light nodes among stiff forces (a tetrahedral mesh's corners in f32).
 ///
 /// A stagnated solve above `tolerance`, or more than `newton_iterations` iterations (halvings
 /// of a Newton step that increased the residual count as iterations) with a residual above
@@ -218,8 +222,8 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 }
 
 /// The rounding of the force itself in velocity units, `max_i h eps_x B_i / m_i`: the start
-/// state's positions are known to `eps_x` (floats: `eps max(1, max |x_j|)`, half a unit of
-/// their magnitude twice over; fixed point: `eps`), and that moves force row `i` by up to its
+/// state's positions are known to `eps_x` (floats: `eps max(1, max |x_j|)`, two half-units of
+/// their largest magnitude; fixed point: `eps`), and that moves force row `i` by up to its
 /// [`Force::row_bounds`] `B_i` (`sum_j |df_i/dx_j|`). A residual below it cannot be resolved
 /// in the scalar (a light node among stiff elements in f32), so a stagnated solve accepts it as
 /// it accepts `tolerance`. Zero when a bound overflows (then only `tolerance` counts). Uses
