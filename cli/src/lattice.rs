@@ -3,7 +3,7 @@
 //! tetrahedra.
 
 use crate::mesh::{TetBlock, boundary};
-use crate::scenario::{Faces, LatticeElements, LatticeSpec, Motion, ParticleSpec, Pinned, SpringSpec};
+use crate::scenario::{Faces, LatticeElements, LatticeSpec, Motion, ParticleSpec, SpringSpec};
 
 /// A generated lattice: nodes (on a sheet, id `i * nj + j`), springs, faces, finite elements,
 /// and which nodes are held during the initial relaxation.
@@ -47,12 +47,7 @@ impl Lattice {
                     }
                 }
                 let boundary = i == 0 || j == 0 || i == ni - 1 || j == nj - 1;
-                let pinned = match spec.pinned {
-                    Pinned::None => false,
-                    Pinned::Boundary => boundary,
-                    Pinned::All => true,
-                    Pinned::Sides => i == 0 || i == ni - 1,
-                };
+                let pinned = spec.pinned.pins(boundary, i == 0 || i == ni - 1);
                 let mut rest = vec![0.0; dims];
                 rest[0] = i as f64 * spec.spacing;
                 rest[1] = j as f64 * spec.spacing;
@@ -118,13 +113,8 @@ impl Lattice {
             .iter()
             .zip(&on_boundary)
             .map(|(p, &boundary)| {
-                let pinned = match spec.pinned {
-                    Pinned::None => false,
-                    Pinned::Boundary => boundary,
-                    Pinned::All => true,
-                    // a block has no columns (the scenario's checks reject it)
-                    Pinned::Sides => false,
-                };
+                // a block has no columns (the scenario's checks reject "sides")
+                let pinned = spec.pinned.pins(boundary, false);
                 ParticleSpec {
                     position: p.to_vec(),
                     velocity: vec![0.0; 3],

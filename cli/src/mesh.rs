@@ -72,18 +72,23 @@ impl TetBlock {
 /// positive volume), and the faces whose vertex set occurs exactly once are kept, in proposal
 /// order with the tetrahedron's winding.
 ///
+/// Elements other than tetrahedra (not 4 nodes) propose no faces.
+///
 /// # Errors
 ///
 /// The first face shared by more than two tetrahedra (the mesh is not a manifold), as its
 /// sorted vertices.
-pub fn boundary(tets: &[[usize; 4]]) -> Result<Vec<[usize; 3]>, [usize; 3]> {
-    let faces = |[a, b, c, d]: [usize; 4]| [[a, c, b], [a, b, d], [a, d, c], [b, c, d]];
+pub fn boundary<T: AsRef<[usize]>>(tets: &[T]) -> Result<Vec<[usize; 3]>, [usize; 3]> {
+    let faces = |t: &T| match *t.as_ref() {
+        [a, b, c, d] => vec![[a, c, b], [a, b, d], [a, d, c], [b, c, d]],
+        _ => Vec::new(),
+    };
     let key = |mut f: [usize; 3]| {
         f.sort_unstable();
         f
     };
     let mut seen: HashMap<[usize; 3], u32> = HashMap::new();
-    for &t in tets {
+    for t in tets {
         for f in faces(t) {
             let n = seen.entry(key(f)).or_insert(0);
             *n += 1;
@@ -92,7 +97,7 @@ pub fn boundary(tets: &[[usize; 4]]) -> Result<Vec<[usize; 3]>, [usize; 3]> {
             }
         }
     }
-    Ok(tets.iter().flat_map(|&t| faces(t)).filter(|&f| seen.get(&key(f)) == Some(&1)).collect())
+    Ok(tets.iter().flat_map(faces).filter(|&f| seen.get(&key(f)) == Some(&1)).collect())
 }
 
 #[cfg(test)]

@@ -120,15 +120,21 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let mut resolved = false;
     // Newton steps in a row that did not reduce the residual.
     let mut stalls = 0;
-    let noise = force_noise(frozen, forces, h, r);
-    let acceptable = |speed: S| settings.tolerance.checked_mul(speed).map(|t| if noise > t { noise } else { t });
+    // The residual a stagnated or capped solve accepts: `tolerance`, or the force's own rounding
+    // floor when larger (computed when first asked, with `p`, free between linear solves, as
+    // scratch: most steps converge without it).
+    let mut floor: Option<S> = None;
+    let mut acceptable = |speed: S, scratch: &mut [[S; D]]| {
+        let noise = *floor.get_or_insert_with(|| force_noise(frozen, forces, h, scratch));
+        settings.tolerance.checked_mul(speed).map(|t| if noise > t { noise } else { t })
+    };
     for iteration in 0..=settings.newton_iterations {
         let worst = match residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r]) {
             Ok((worst, speed)) => {
                 // Converged: within the residual's rounding floor, or after a correction at the
                 // resolution; at the iteration cap, within the tolerance.
                 let last = iteration == settings.newton_iterations;
-                if resolved || worst == S::ZERO || (last && worst <= acceptable(speed).ok_or(none)?) {
+                if resolved || worst == S::ZERO || (last && worst <= acceptable(speed, &mut *p).ok_or(none)?) {
                     return Ok(iteration);
                 }
                 Some(worst)
@@ -158,10 +164,9 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             // at the resolution that fails above the tolerance means the solver cannot reach
             // it here.
             let speed = speed_of(vn).ok_or(none)?;
-            let noise = acceptable(speed).ok_or(none)?;
             let resolution = largest(dv).is_some_and(|l| l <= S::EPSILON.checked_mul(speed).unwrap_or(l));
             if stalls >= 4 || resolution {
-                if best <= noise {
+                if best <= acceptable(speed, &mut *p).ok_or(none)? {
                     if worst.is_some_and(|w| w <= best) {
                         return Ok(iteration);
                     }

@@ -48,9 +48,8 @@ fn surface(scenario: &Scenario, lattice: Option<&Lattice>, particles: usize) -> 
     if scenario.dimensions == 2 {
         faces.extend(scenario.elements.iter().cloned());
     } else {
-        let tets: Vec<[usize; 4]> = scenario.elements.iter().map(|e| [e[0], e[1], e[2], e[3]]).collect();
         // the scenario's checks rejected a face shared by more than two tetrahedra
-        faces.extend(boundary(&tets).unwrap_or_default().iter().map(|f| f.to_vec()));
+        faces.extend(boundary(&scenario.elements).unwrap_or_default().iter().map(|f| f.to_vec()));
     }
     Some(Surface { prim, faces, points: particles })
 }

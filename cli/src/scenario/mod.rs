@@ -143,6 +143,19 @@ pub enum Pinned {
     Sides,
 }
 
+impl Pinned {
+    /// Whether a node is pinned: one on the `boundary`, or on a sheet's first or last column
+    /// (`side`).
+    pub fn pins(self, boundary: bool, side: bool) -> bool {
+        match self {
+            Self::None => false,
+            Self::Boundary => boundary,
+            Self::All => true,
+            Self::Sides => side,
+        }
+    }
+}
+
 /// Prescribed motion of pinned lattice nodes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Motion {

@@ -121,16 +121,15 @@ fn elements(
         }
         out.push(ids);
     }
-    if dims == 3 {
-        let tets: Vec<[usize; 4]> = out.iter().map(|e| [e[0], e[1], e[2], e[3]]).collect();
-        if let Err(face) = crate::mesh::boundary(&tets) {
-            let span = raw.first().map_or(0..0, Spanned::span);
-            return index.src.err(
-                span,
-                "element",
-                format!("the face {face:?} is shared by more than two tetrahedra (the mesh overlaps itself)"),
-            );
-        }
+    if dims == 3
+        && let Err(face) = crate::mesh::boundary(&out)
+    {
+        let span = raw.first().map_or(0..0, Spanned::span);
+        return index.src.err(
+            span,
+            "element",
+            format!("the face {face:?} is shared by more than two tetrahedra (the mesh overlaps itself)"),
+        );
     }
     Ok(out)
 }
