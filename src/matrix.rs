@@ -255,30 +255,23 @@ fn perpendicular<S: Scalar, const D: usize>(before: &[[S; D]]) -> Option<[S; D]>
 }
 
 /// The plane pairs of the cyclic sweeps: `(0, 1)` in 2D; `(0, 1), (0, 2), (1, 2)` in 3D.
-const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+pub(crate) const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
 
 /// Cyclic Jacobi sweeps that diagonalise a symmetric matrix of size 2 (one sweep, exact up to
 /// rounding) or 3.
 const SWEEPS_3D: usize = 6;
 
-/// The signed singular value decomposition `F = U diag(s) V^T` of a 2 x 2 or 3 x 3 matrix:
-/// `U` and `V` rotations (determinant +1), `s[0] >= s[1] >= |s[D - 1]|`, and a reflection
-/// (`det F < 0`) in the sign of `s[D - 1]`.
-///
-/// Cyclic Jacobi rotations diagonalise `F^T F` (one sweep in 2D, six in 3D: a fixed count,
-/// the same in every scalar); its eigenvectors, sorted by eigenvalue, are orthonormalised
-/// into `V` (Gram-Schmidt, the last column completing a rotation), and the columns of `F V`
-/// likewise into `U`; `s_k = u_k . (F v_k)`. Normalising each frame after the rotations
-/// keeps `U` and `V` orthonormal to the format's rounding (rounded rotations alone drift:
-/// 18 of them put Q16.16 singular values 5e-4 off), and lengths are measured by
-/// [`hypot`], scaled, so that fixed-point squares keep their precision. `None` on overflow
-/// or for another size.
-pub(crate) fn signed_svd<S: Scalar, const D: usize>(f: &Matrix<S, D>) -> Option<(Matrix<S, D>, [S; D], Matrix<S, D>)> {
+/// The eigen-decomposition of a symmetric 2 x 2 or 3 x 3 matrix `a` by cyclic Jacobi
+/// rotations (one in 2D, [`SWEEPS_3D`] sweeps in 3D: a fixed count, the same in every
+/// scalar): `(J^T a J, J)` with `J` the product of the rotations, whose columns are the
+/// eigenvectors of the (nearly) diagonal first matrix's diagonal entries. Not sorted. `None`
+/// on overflow or for another size.
+pub(crate) fn symmetric_eigen<S: Scalar, const D: usize>(a: &Matrix<S, D>) -> Option<(Matrix<S, D>, Matrix<S, D>)> {
     if !(D == 2 || D == 3) {
         return None;
     }
     let two = S::ONE.checked_add(S::ONE)?;
-    let mut a = mul(&transpose(f), f)?;
+    let mut a = *a;
     let mut v = [[S::ZERO; D]; D];
     for (r, row) in v.iter_mut().enumerate() {
         *row.get_mut(r)? = S::ONE;
@@ -305,6 +298,23 @@ pub(crate) fn signed_svd<S: Scalar, const D: usize>(f: &Matrix<S, D>) -> Option<
             rotate(&mut v, (p, q), (c, s), false)?;
         }
     }
+    Some((a, v))
+}
+
+/// The signed singular value decomposition `F = U diag(s) V^T` of a 2 x 2 or 3 x 3 matrix:
+/// `U` and `V` rotations (determinant +1), `s[0] >= s[1] >= |s[D - 1]|`, and a reflection
+/// (`det F < 0`) in the sign of `s[D - 1]`.
+///
+/// Cyclic Jacobi rotations diagonalise `F^T F` (one sweep in 2D, six in 3D: a fixed count,
+/// the same in every scalar); its eigenvectors, sorted by eigenvalue, are orthonormalised
+/// into `V` (Gram-Schmidt, the last column completing a rotation), and the columns of `F V`
+/// likewise into `U`; `s_k = u_k . (F v_k)`. Normalising each frame after the rotations
+/// keeps `U` and `V` orthonormal to the format's rounding (rounded rotations alone drift:
+/// 18 of them put Q16.16 singular values 5e-4 off), and lengths are measured by
+/// [`hypot`], scaled, so that fixed-point squares keep their precision. `None` on overflow
+/// or for another size.
+pub(crate) fn signed_svd<S: Scalar, const D: usize>(f: &Matrix<S, D>) -> Option<(Matrix<S, D>, [S; D], Matrix<S, D>)> {
+    let (a, v) = symmetric_eigen(&mul(&transpose(f), f)?)?;
     // The eigenvalues' order, largest first.
     let mut order = [0, 1, 2];
     for _ in 0..D {

@@ -887,6 +887,7 @@ fn membrane_stretch_matches_the_seeds_observations() {
         assert!((h[frame] - seed).abs() < 0.06, "frame {frame}: {} against the seed's {seed}", h[frame]);
     }
     // the other models, 60 frames: pinched in at frame 40 as the linear one is
+    let mut stvk = Vec::new();
     for n in [2, 3] {
         motes()
             .args(["run", "--quiet", "--set", "simulation.steps=60", "--csv"])
@@ -894,8 +895,29 @@ fn membrane_stretch_matches_the_seeds_observations() {
             .arg(scenario(&format!("membrane-stretch{n}")))
             .assert()
             .success();
-        let h = middle_heights(&csv_rows(&csv));
+        let rows = csv_rows(&csv);
+        let h = middle_heights(&rows);
         assert!(h[40] < 0.5 && h[60] > h[40], "stretch{n}: {} then {}", h[40], h[60]);
+        if n == 2 {
+            stvk = rows;
+        }
+    }
+    // St. Venant-Kirchhoff in Q16.16, 20 frames (its solve once stalled at sub-step 4): every
+    // node within 2e-3 of f32 (measured 4.5e-4; one step's accepted Q16.16 Newton residual,
+    // the force's rounding floor of about 0.012 in velocity, moves a node by up to 1.2e-3)
+    motes()
+        .args(["run", "--quiet", "--set", "simulation.scalar=\"q16.16\"", "--set", "simulation.steps=20", "--csv"])
+        .arg(&csv)
+        .arg(scenario("membrane-stretch2"))
+        .assert()
+        .success();
+    let q = csv_rows(&csv);
+    let frame = 20 * 1681..21 * 1681;
+    for (a, b) in q[frame.clone()].iter().zip(&stvk[frame]) {
+        for c in [3, 4] {
+            let (x, y): (f64, f64) = (a[c].parse().unwrap(), b[c].parse().unwrap());
+            assert!((x - y).abs() < 2e-3, "node {}: Q16.16 {x} against f32 {y}", a[2]);
+        }
     }
     // linear in Q16.16, 40 frames: the same pinch
     motes()

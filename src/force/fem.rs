@@ -218,24 +218,23 @@ impl<S: Scalar> Material<S> {
         }
     }
 
-    /// The stress differential `dP(F; dF)`. Exact for the linear and St. Venant-Kirchhoff
-    /// models; for the corotated one, in the frame of the decomposition (`G = U^T dF V`):
-    /// `dP^_ii = 2 mu G_ii + lambda tr(G)`, and for each pair `i != j` the symmetric part of
-    /// `(G_ij, G_ji)` scaled by `2 mu`, the antisymmetric part by
-    /// `max(p_i + p_j, 0) / max(s_i + s_j, 1e-4)`: the exact derivative where
-    /// `p_i + p_j >= 0` and `s_i + s_j >= 1e-4`, clamped there so that the stiffness stays
-    /// positive semi-definite (the seed repository's fix, which adds 1e-4 to every
-    /// denominator instead).
+    /// The stress differential `dP(F; dF)`, made positive semi-definite (so that the stiffness
+    /// `K` and the Rayleigh damping `-gamma K v` it gives never add energy): exact for the
+    /// linear model; for the others the exact derivative where that is positive semi-definite,
+    /// and otherwise its part on the non-negative eigenvalues, block by block in the frame of
+    /// the signed decomposition `F = U diag(s) V^T` ([`Frame`]). Triangles of St.
+    /// Venant-Kirchhoff and neo-Hookean material whose exact derivative is definite
+    /// ([`Material::definite_in_2d`]) take its closed form, without the decomposition.
     fn stress_differential<const D: usize>(&self, f: &Matrix<S, D>, df: &Matrix<S, D>) -> Option<Matrix<S, D>> {
         match self.model {
-            Model::Linear => self.linear_stress(&matrix::symmetric_part(df)?),
-            Model::StVenantKirchhoff => {
+            Model::Linear => return self.linear_stress(&matrix::symmetric_part(df)?),
+            Model::StVenantKirchhoff if self.definite_in_2d(f) == Some(true) => {
                 // dP = dF S + F (2 mu dE + lambda tr(dE) I), dE = sym(F^T dF)
                 let s = self.linear_stress(&self.strain(f)?)?;
                 let de = matrix::symmetric_part(&matrix::mul(&matrix::transpose(f), df)?)?;
-                matrix::add(&matrix::mul(df, &s)?, &matrix::mul(f, &self.linear_stress(&de)?)?)
+                return matrix::add(&matrix::mul(df, &s)?, &matrix::mul(f, &self.linear_stress(&de)?)?);
             }
-            Model::NeoHookean => {
+            Model::NeoHookean if self.definite_in_2d(f) == Some(true) => {
                 // dP = mu dF + (mu - lambda ln J) F^-T dF^T F^-T + lambda tr(F^-1 dF) F^-T
                 let (j, inv) = matrix::inverse(f)?;
                 let inv_t = matrix::transpose(&inv);
@@ -243,33 +242,203 @@ impl<S: Scalar> Material<S> {
                 let turned = matrix::mul(&matrix::mul(&inv_t, &matrix::transpose(df))?, &inv_t)?;
                 let volumetric = self.lambda.checked_mul(matrix::trace(&matrix::mul(&inv, df)?)?)?;
                 let sum = matrix::add(&matrix::scale(self.mu, df)?, &matrix::scale(c, &turned)?)?;
-                matrix::add(&sum, &matrix::scale(volumetric, &inv_t)?)
+                return matrix::add(&sum, &matrix::scale(volumetric, &inv_t)?);
             }
-            Model::Corotated => {
-                let k = self.principal(f)?;
-                let g = matrix::mul(&matrix::mul(&matrix::transpose(&k.u), df)?, &k.v)?;
-                let two_mu = self.mu.checked_add(self.mu)?;
-                let volumetric = self.lambda.checked_mul(matrix::trace(&g)?)?;
-                let mut dp = [[S::ZERO; D]; D];
-                for i in 0..D {
-                    for j in 0..D {
-                        let gij = g.get(i)?.get(j)?;
-                        let value = if i == j {
-                            two_mu.checked_mul(*gij)?.checked_add(volumetric)?
-                        } else {
-                            let gji = g.get(j)?.get(i)?;
-                            let twist = k.twist(i, j)?;
-                            // symmetric part (g_ij + g_ji)/2, antisymmetric (g_ij - g_ji)/2
-                            let sym = crate::vector::half(gij.checked_add(*gji)?)?;
-                            let anti = crate::vector::half(gij.checked_sub(*gji)?)?;
-                            two_mu.checked_mul(sym)?.checked_add(twist.checked_mul(anti)?)?
-                        };
-                        *dp.get_mut(i)?.get_mut(j)? = value;
-                    }
+            _ => {}
+        }
+        let k = self.frame(f)?;
+        let g = matrix::mul(&matrix::mul(&matrix::transpose(&k.u), df)?, &k.v)?;
+        let mut dp = [[S::ZERO; D]; D];
+        let diagonal: [S; D] = core::array::from_fn(|i| g.get(i).and_then(|r| r.get(i)).copied().unwrap_or(S::ZERO));
+        match &k.block {
+            Block::RankOne { d, a } => {
+                let along = self.lambda.checked_mul(crate::vector::dot(*a, diagonal)?)?;
+                for (i, row) in dp.iter_mut().enumerate() {
+                    *row.get_mut(i)? =
+                        d.get(i)?.checked_mul(*diagonal.get(i)?)?.checked_add(along.checked_mul(*a.get(i)?)?)?;
                 }
-                matrix::mul(&matrix::mul(&k.u, &dp)?, &matrix::transpose(&k.v))
+            }
+            Block::Full(m) => {
+                for (i, row) in dp.iter_mut().enumerate() {
+                    *row.get_mut(i)? = crate::vector::dot(*m.get(i)?, diagonal)?;
+                }
             }
         }
+        for (n, &(i, j)) in matrix::PAIRS.get(..if D == 2 { 1 } else { 3 })?.iter().enumerate() {
+            let (gij, gji) = (*g.get(i)?.get(j)?, *g.get(j)?.get(i)?);
+            // the symmetric part (g_ij + g_ji)/2 and the antisymmetric (g_ij - g_ji)/2
+            let sym = crate::vector::half(gij.checked_add(gji)?)?.checked_mul(*k.sym.get(n)?)?;
+            let anti = crate::vector::half(gij.checked_sub(gji)?)?.checked_mul(*k.anti.get(n)?)?;
+            *dp.get_mut(i)?.get_mut(j)? = sym.checked_add(anti)?;
+            *dp.get_mut(j)?.get_mut(i)? = sym.checked_sub(anti)?;
+        }
+        matrix::mul(&matrix::mul(&k.u, &dp)?, &matrix::transpose(&k.v))
+    }
+
+    /// Whether the exact stress derivative of a St. Venant-Kirchhoff or neo-Hookean triangle
+    /// is positive semi-definite at `F`, from the invariants of `C = F^T F` (`s_0^2 + s_1^2 =
+    /// tr C`, `s_0 s_1 = det F`, the smallest `s_i^2` the smaller eigenvalue of `C`) and the
+    /// [`Material::frame`] coefficients: both pair coefficients non-negative and every
+    /// diagonal `d_i = a s_i^2 + b >= 0` (St. Venant-Kirchhoff: `a = 3 mu`,
+    /// `b = lambda tr E - mu`; neo-Hookean: `a = mu`, `b = c`), the last as
+    /// `a s_min^2 >= t = -b`: `t <= 0`, or `t <= a tr C / 2` and `a^2 det C - t a tr C + t^2 >= 0`.
+    /// `None` in 3D, for the other models, or on overflow (then the decomposition decides).
+    fn definite_in_2d<const D: usize>(&self, f: &Matrix<S, D>) -> Option<bool> {
+        if D != 2 {
+            return None;
+        }
+        let c = matrix::mul(&matrix::transpose(f), f)?;
+        let (trace, det_c, j) = (matrix::trace(&c)?, matrix::determinant(&c)?, matrix::determinant(f)?);
+        let (a, b, sym, anti) = match self.model {
+            Model::StVenantKirchhoff => {
+                let two = S::ONE.checked_add(S::ONE)?;
+                let shift =
+                    self.lambda.checked_mul(crate::vector::half(trace.checked_sub(two)?)?)?.checked_sub(self.mu)?;
+                let sym = self.mu.checked_mul(trace.checked_add(j)?)?.checked_add(shift)?;
+                let anti = self.mu.checked_mul(trace.checked_sub(j)?)?.checked_add(shift)?;
+                (self.mu.checked_add(self.mu)?.checked_add(self.mu)?, shift, sym, anti)
+            }
+            Model::NeoHookean => {
+                let c = self.mu.checked_sub(self.lambda.checked_mul(j.checked_ln()?)?)?;
+                let mu_j = self.mu.checked_mul(j)?;
+                (self.mu, c, mu_j.checked_add(c)?, mu_j.checked_sub(c)?)
+            }
+            _ => return None,
+        };
+        if sym < S::ZERO || anti < S::ZERO {
+            return Some(false);
+        }
+        let t = S::ZERO.checked_sub(b)?;
+        if t <= S::ZERO {
+            return Some(true);
+        }
+        let a_trace = a.checked_mul(trace)?;
+        if t > crate::vector::half(a_trace)? {
+            return Some(false);
+        }
+        let value = a
+            .checked_mul(a)?
+            .checked_mul(det_c)?
+            .checked_sub(t.checked_mul(a_trace)?)?
+            .checked_add(t.checked_mul(t)?)?;
+        Some(value >= S::ZERO)
+    }
+
+    /// The stiffness of a nonlinear model in the frame of `F = U diag(s) V^T`, in which
+    /// `dP^ = U^T dP V` depends on `G = U^T dF V` through independent blocks: the diagonal of
+    /// `dP^` is `A diag(G)` with `A = d p / d s` (`p` the principal stresses, `P = U diag(p)
+    /// V^T`), and each pair `i < j` scales the symmetric part of `(G_ij, G_ji)` by
+    /// `(p_i - p_j) / (s_i - s_j)` and the antisymmetric part by `(p_i + p_j) / (s_i + s_j)`,
+    /// the two eigenvalues of its block. With `E_k = (s_k^2 - 1)/2` and `c = mu - lambda ln J`:
+    ///
+    /// | model | `A` | symmetric | antisymmetric |
+    /// |---|---|---|---|
+    /// | St. Venant-Kirchhoff | `diag(mu (3 s_i^2 - 1) + lambda tr E) + lambda s s^T` | `mu (s_i^2 + s_i s_j + s_j^2 - 1) + lambda tr E` | `mu (s_i^2 - s_i s_j + s_j^2 - 1) + lambda tr E` |
+    /// | corotated | `2 mu I + lambda 1 1^T` | `2 mu` | `(p_i + p_j) / (s_i + s_j)` |
+    /// | neo-Hookean | `diag(mu + c / s_i^2) + lambda t t^T`, `t = 1/s` | `mu + c / (s_i s_j)` | `mu - c / (s_i s_j)` |
+    ///
+    /// Each pair's coefficients are clamped at zero from below (the corotated antisymmetric
+    /// one as `max(p_i + p_j, 0) / max(s_i + s_j, 1e-4)`, the seed repository's fix adding
+    /// 1e-4 to every denominator instead), and `A`, of the form `diag(d) + lambda a a^T`, is
+    /// kept as it is when every `d_i >= 0` (then it is positive semi-definite) and otherwise
+    /// replaced by `Q diag(max(w, 0)) Q^T` from its Jacobi eigen-decomposition `A = Q diag(w)
+    /// Q^T`.
+    fn frame<const D: usize>(&self, f: &Matrix<S, D>) -> Option<Frame<S, D>> {
+        let pairs = matrix::PAIRS.get(..if D == 2 { 1 } else { 3 })?;
+        let (mut sym, mut anti) = ([S::ZERO; 3], [S::ZERO; 3]);
+        let (u, v, d, a) = match self.model {
+            Model::Corotated => {
+                let k = self.principal(f)?;
+                let two_mu = self.mu.checked_add(self.mu)?;
+                for (n, &(i, j)) in pairs.iter().enumerate() {
+                    *sym.get_mut(n)? = two_mu;
+                    *anti.get_mut(n)? = k.twist(i, j)?;
+                }
+                (k.u, k.v, [two_mu; D], [S::ONE; D])
+            }
+            Model::StVenantKirchhoff => {
+                let (u, s, v) = matrix::signed_svd(f)?;
+                let mut trace = S::ZERO;
+                for x in s {
+                    trace = trace.checked_add(x.checked_mul(x)?.checked_sub(S::ONE)?)?;
+                }
+                // lambda tr E - mu
+                let shift = self.lambda.checked_mul(crate::vector::half(trace)?)?.checked_sub(self.mu)?;
+                let three_mu = self.mu.checked_add(self.mu)?.checked_add(self.mu)?;
+                let mut d = [S::ZERO; D];
+                for (o, x) in d.iter_mut().zip(s) {
+                    *o = three_mu.checked_mul(x.checked_mul(x)?)?.checked_add(shift)?;
+                }
+                for (n, &(i, j)) in pairs.iter().enumerate() {
+                    let (si, sj) = (*s.get(i)?, *s.get(j)?);
+                    let squares = si.checked_mul(si)?.checked_add(sj.checked_mul(sj)?)?;
+                    let cross = si.checked_mul(sj)?;
+                    *sym.get_mut(n)? = self.mu.checked_mul(squares.checked_add(cross)?)?.checked_add(shift)?;
+                    *anti.get_mut(n)? = self.mu.checked_mul(squares.checked_sub(cross)?)?.checked_add(shift)?;
+                }
+                (u, v, d, s)
+            }
+            // not asked for: the linear model's differential is constant
+            Model::Linear => return None,
+            Model::NeoHookean => {
+                let (u, s, v) = matrix::signed_svd(f)?;
+                let c = self.mu.checked_sub(self.lambda.checked_mul(matrix::determinant(f)?.checked_ln()?)?)?;
+                let mut t = [S::ZERO; D];
+                for (o, x) in t.iter_mut().zip(s) {
+                    *o = S::ONE.checked_div(x)?;
+                }
+                let mut d = [S::ZERO; D];
+                for (o, x) in d.iter_mut().zip(t) {
+                    *o = self.mu.checked_add(c.checked_mul(x.checked_mul(x)?)?)?;
+                }
+                for (n, &(i, j)) in pairs.iter().enumerate() {
+                    let turn = c.checked_mul(t.get(i)?.checked_mul(*t.get(j)?)?)?;
+                    *sym.get_mut(n)? = self.mu.checked_add(turn)?;
+                    *anti.get_mut(n)? = self.mu.checked_sub(turn)?;
+                }
+                (u, v, d, t)
+            }
+        };
+        for x in sym.iter_mut().chain(&mut anti) {
+            if *x < S::ZERO {
+                *x = S::ZERO;
+            }
+        }
+        let block = if d.iter().all(|x| *x >= S::ZERO) {
+            Block::RankOne { d, a }
+        } else {
+            Block::Full(self.definite_part(&d, &a)?)
+        };
+        Some(Frame { u, v, block, sym, anti })
+    }
+
+    /// `Q diag(max(w, 0)) Q^T` for `diag(d) + lambda a a^T = Q diag(w) Q^T`.
+    fn definite_part<const D: usize>(&self, d: &[S; D], a: &[S; D]) -> Option<Matrix<S, D>> {
+        let mut m = [[S::ZERO; D]; D];
+        for (i, row) in m.iter_mut().enumerate() {
+            let along = self.lambda.checked_mul(*a.get(i)?)?;
+            for (j, x) in row.iter_mut().enumerate() {
+                *x = along.checked_mul(*a.get(j)?)?;
+            }
+            let x = row.get_mut(i)?;
+            *x = x.checked_add(*d.get(i)?)?;
+        }
+        let (w, q) = matrix::symmetric_eigen(&m)?;
+        let mut out = [[S::ZERO; D]; D];
+        for (i, row) in out.iter_mut().enumerate() {
+            for (j, x) in row.iter_mut().enumerate() {
+                let mut acc = S::ZERO;
+                for k in 0..D {
+                    let wk = *w.get(k)?.get(k)?;
+                    if wk > S::ZERO {
+                        let (qi, qj) = (*q.get(i)?.get(k)?, *q.get(j)?.get(k)?);
+                        acc = acc.checked_add(qi.checked_mul(wk)?.checked_mul(qj)?)?;
+                    }
+                }
+                *x = acc;
+            }
+        }
+        Some(out)
     }
 
     /// A bound on the spectral norm of `dF -> dP(F; dF)`, for the advisor: `2 mu + lambda` for
@@ -344,6 +513,26 @@ impl<S: Scalar, const D: usize> Principal<S, D> {
         let den = self.s.get(i)?.checked_add(*self.s.get(j)?)?;
         num.checked_div(if den < floor { floor } else { den })
     }
+}
+
+/// A nonlinear model's stiffness in the frame of its decomposition ([`Material::frame`]).
+struct Frame<S, const D: usize> {
+    u: Matrix<S, D>,
+    v: Matrix<S, D>,
+    /// The block of the diagonal of `G`.
+    block: Block<S, D>,
+    /// Per pair `(0, 1), (0, 2), (1, 2)`: the coefficient of the symmetric part.
+    sym: [S; 3],
+    /// Per pair: the coefficient of the antisymmetric part.
+    anti: [S; 3],
+}
+
+/// The diagonal block `A` of a [`Frame`].
+enum Block<S, const D: usize> {
+    /// `diag(d) + lambda a a^T` with every `d_i >= 0`.
+    RankOne { d: [S; D], a: [S; D] },
+    /// The positive semi-definite part of an indefinite one.
+    Full(Matrix<S, D>),
 }
 
 /// One element: a triangle (`D = 2`, 3 nodes) or a tetrahedron (`D = 3`, 4 nodes), with its
@@ -505,9 +694,20 @@ impl<S: Scalar, const D: usize> Simplex<S, D> {
 /// Each element adds `-W P(F) Dm^-T` (column `k` to node `k`, minus their sum to node 0), and
 /// with Rayleigh damping `gamma` the stress `P` also has the term `gamma dP(F; Fdot)`,
 /// `Fdot = Ds(v) Dm^-1`: the force `-gamma K v`. The forces of an element sum to zero, so
-/// momentum is conserved. Energy: `W psi(F)` summed. Jacobian products: the exact
+/// momentum is conserved. Energy: `W psi(F)` summed. Jacobian products:
 /// `-W dP(F; dF) Dm^-T` with `dF = Ds(w) Dm^-1`, times `cx + gamma cv` (the position
 /// derivative of the damping term is omitted, as for springs' axial damping).
+///
+/// `dP` is the models' stress derivative made positive semi-definite, so that `K` is (the
+/// implicit solver's conjugate gradients need it, and the damping never adds energy): exact
+/// for the linear model, and for the others wherever the exact derivative is itself
+/// definite; elsewhere, in the frame of the signed decomposition `F = U diag(s) V^T`, the
+/// derivative's blocks keep only their non-negative eigenvalues (its diagonal block
+/// `d p / d s`, `p` the principal stresses, and for each pair of axes the coefficients
+/// `(p_i - p_j) / (s_i - s_j)` and `(p_i + p_j) / (s_i + s_j)` of the symmetric and
+/// antisymmetric parts, clamped at zero; the corotated antisymmetric one as
+/// `max(p_i + p_j, 0) / max(s_i + s_j, 1e-4)`). The St. Venant-Kirchhoff stiffness loses
+/// definiteness in compression, the neo-Hookean one in expansion (`lambda ln J` large).
 ///
 /// # Examples
 ///

@@ -249,7 +249,8 @@ fn force_noise<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     }
     let eps = if S::IS_FIXED { Some(S::EPSILON) } else { speed_of(position).and_then(|x| S::EPSILON.checked_mul(x)) };
     let noise = rows.iter().zip(inv_mass).try_fold(S::ZERO, |worst, (&b, &w)| {
-        let n = eps?.checked_mul(h)?.checked_mul(b)?.checked_mul(w)?;
+        // eps last: in fixed point eps h alone can round to zero
+        let n = h.checked_mul(b)?.checked_mul(w)?.checked_mul(eps?)?;
         Some(if n > worst { n } else { worst })
     });
     noise.unwrap_or(S::ZERO)

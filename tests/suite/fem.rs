@@ -220,11 +220,13 @@ fn jacobian_products_are_the_force_derivatives() {
         let v = jiggle(&vec![[0.0; D]; rest.len()], 1.0, &mut seed);
         let w = jiggle(&vec![[0.0; D]; rest.len()], 1.0, &mut seed);
         let m = vec![1.0; rest.len()];
-        // stretched by 1.3 and jiggled: every corotated clamp inactive, so its product is exact
-        let stretched: Vec<[f64; D]> = x.iter().map(|p| p.map(|c| 1.3 * c)).collect();
+        // stretched by 1.3 and jiggled, lambda = 4 (neo-Hookean: 1, as its volumetric term
+        // turns concave in expansion): every clamp of the definite differential inactive, so
+        // the products are exact
+        let x: Vec<[f64; D]> = x.iter().map(|p| p.map(|c| 1.3 * c)).collect();
         for model in [Model::Linear, Model::StVenantKirchhoff, Model::Corotated, Model::NeoHookean] {
-            let x = if model == Model::Corotated { stretched.clone() } else { x.clone() };
-            let material = Material::new(model, 1.0, 4.0).unwrap().with_rayleigh(0.25).unwrap();
+            let lambda = if model == Model::NeoHookean { 1.0 } else { 4.0 };
+            let material = Material::new(model, 1.0, lambda).unwrap().with_rayleigh(0.25).unwrap();
             let fem = FiniteElements::new(material, &els[..]).unwrap();
             let force = |x: &[[f64; D]], v: &[[f64; D]]| {
                 let mut f = vec![[0.0; D]; x.len()];
@@ -268,24 +270,62 @@ fn jacobian_products_are_the_force_derivatives() {
     check::<3, 4>(&rest, &tets, 9);
 }
 
-/// The corotated stiffness stays positive semi-definite where the exact one is not: compressed
-/// to 0.6 and jiggled (some elements inverted), `w . (df/dx) w <= 0` for random `w`.
+/// The stiffness of the nonlinear models stays positive semi-definite where the exact one is
+/// not: compressed to 0.6 and jiggled (some elements inverted; neo-Hookean, which rejects
+/// those and is indefinite in expansion, expanded to 1.6 with a smaller jiggle and lambda =
+/// 20), `w . (df/dx) w <= 0` for two pure shears `w` of the mesh and 50 random ones, while
+/// the exact derivative (central differences of the force) has `w . (df/dx) w > 0` for some
+/// of them.
 #[test]
-fn corotated_stiffness_is_positive_semi_definite() {
+fn stiffness_is_positive_semi_definite() {
     fn check<const D: usize, const V: usize>(rest: &[[f64; D]], cells: &[[u32; V]], seed: u64) {
         let mut seed = seed;
         let els = elements::<f64, D, V>(rest, cells);
-        let x: Vec<[f64; D]> = jiggle(rest, 0.3, &mut seed).iter().map(|p| p.map(|c| 0.6 * c)).collect();
         let m = vec![1.0; rest.len()];
-        let fem = FiniteElements::new(Material::new(Model::Corotated, 1.0, 4.0).unwrap(), &els[..]).unwrap();
         let v = vec![[0.0; D]; rest.len()];
-        for _ in 0..50 {
-            let w = jiggle(&vec![[0.0; D]; rest.len()], 1.0, &mut seed);
-            let mut out = vec![[0.0; D]; rest.len()];
-            let state = State { position: &x, velocity: &v, mass: &m };
-            fem.jacobian_product(&state, JacobianProduct { cx: 1.0, cv: 0.0, w: &w, out: &mut out }).unwrap();
-            let quadratic: f64 = w.iter().zip(&out).map(|(a, b)| (0..D).map(|d| a[d] * b[d]).sum::<f64>()).sum();
-            assert!(quadratic <= 1e-12, "{D}D: w.(df/dx)w = {quadratic}");
+        let cases = [
+            (Model::StVenantKirchhoff, 0.6, 0.3, 4.0),
+            (Model::Corotated, 0.6, 0.3, 4.0),
+            (Model::NeoHookean, 1.6, 0.1, 20.0),
+        ];
+        for (model, by, amount, lambda) in cases {
+            let x: Vec<[f64; D]> = jiggle(rest, amount, &mut seed).iter().map(|p| p.map(|c| by * c)).collect();
+            let fem = FiniteElements::new(Material::new(model, 1.0, lambda).unwrap(), &els[..]).unwrap();
+            let force = |x: &[[f64; D]]| {
+                let mut f = vec![[0.0; D]; x.len()];
+                fem.accumulate(&State { position: x, velocity: &v, mass: &m }, &mut f).unwrap();
+                f
+            };
+            let dot = |a: &[[f64; D]], b: &[[f64; D]]| -> f64 {
+                a.iter().zip(b).map(|(a, b)| (0..D).map(|d| a[d] * b[d]).sum::<f64>()).sum()
+            };
+            let mut exact_worst = f64::MIN;
+            // two pure shears of the whole mesh (in expansion, the neo-Hookean energy is
+            // concave along them), then random directions
+            let shears: [Vec<[f64; D]>; 2] = [
+                x.iter().map(|p| core::array::from_fn(|d| [p[0], -p[1], 0.0][d])).collect(),
+                x.iter().map(|p| core::array::from_fn(|d| p[(d + 1) % D])).collect(),
+            ];
+            for k in 0..52 {
+                let w = match shears.get(k) {
+                    Some(w) => w.clone(),
+                    None => jiggle(&vec![[0.0; D]; rest.len()], 1.0, &mut seed),
+                };
+                let mut out = vec![[0.0; D]; rest.len()];
+                let state = State { position: &x, velocity: &v, mass: &m };
+                fem.jacobian_product(&state, JacobianProduct { cx: 1.0, cv: 0.0, w: &w, out: &mut out }).unwrap();
+                let quadratic = dot(&w, &out);
+                assert!(quadratic <= 1e-12, "{model:?} {D}D at {by}: w.(df/dx)w = {quadratic}");
+                let h = 1e-6;
+                let shift = |by: f64| -> Vec<[f64; D]> {
+                    x.iter().zip(&w).map(|(p, q)| core::array::from_fn(|d| p[d] + by * q[d])).collect()
+                };
+                let (plus, minus) = (force(&shift(h)), force(&shift(-h)));
+                let fd: Vec<[f64; D]> =
+                    plus.iter().zip(&minus).map(|(a, b)| core::array::from_fn(|d| (a[d] - b[d]) / (2.0 * h))).collect();
+                exact_worst = exact_worst.max(dot(&w, &fd));
+            }
+            assert!(exact_worst > 1e-3, "{model:?} {D}D at {by}: the exact stiffness is definite here ({exact_worst})");
         }
     }
     let (rest, tris) = sheet(3, 0.25);
@@ -414,9 +454,12 @@ fn references() -> Vec<Reference> {
     out
 }
 
-/// One case in `S`: the largest absolute force error, the largest reference force, and the
-/// absolute energy error.
-fn reference_errors<S: Scalar, const D: usize>(r: &Reference) -> [f64; 3] {
+/// One case in `S`: the largest absolute force error, the largest reference force, the
+/// absolute energy error, and the energy's sensitivity to relative rounding of the positions,
+/// `E + sum_i |f_i|_1 |x_i|_inf` (the first-order change of `E` when every coordinate moves by
+/// its own magnitude, bounding how far rounding to one unit of `S` moves it, plus the energy
+/// itself for the rounding of its sum).
+fn reference_errors<S: Scalar, const D: usize>(r: &Reference) -> [f64; 4] {
     let part =
         |k: usize| -> Vec<[S; D]> { r.nodes.iter().map(|n| core::array::from_fn(|d| s::<S>(n[k * D + d]))).collect() };
     let (rest, x, v) = (part(0), part(1), part(2));
@@ -430,20 +473,31 @@ fn reference_errors<S: Scalar, const D: usize>(r: &Reference) -> [f64; 3] {
     let scale = r.forces.iter().flatten().fold(0.0_f64, |a, c| a.max(c.abs()));
     let pairs = f.iter().zip(&r.forces).flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| (a.to_f64() - b).abs()));
     let energy = fem.potential_energy(&state).unwrap().to_f64();
-    [pairs.fold(0.0, f64::max), scale, (energy - r.energy).abs()]
+    let sensitivity = r.energy.abs()
+        + r.forces
+            .iter()
+            .zip(&r.nodes)
+            .map(|(f, n)| {
+                f.iter().map(|c| c.abs()).sum::<f64>() * n[D..2 * D].iter().fold(0.0_f64, |a, c| a.max(c.abs()))
+            })
+            .sum::<f64>();
+    [pairs.fold(0.0, f64::max), scale, (energy - r.energy).abs(), sensitivity]
 }
 
 /// The forces and energies of every model, with and without Rayleigh damping, in 2D and 3D
-/// (forces up to 3.1, energies 0.002 to 0.6), against the independent numpy implementation
-/// (`tests/data/gen_fem_vectors.py`): f64 within 1e-10 relative (measured 7.6e-15). f32 and
-/// Q16.16 within their rounding of inputs, rest data and every product: measured f32 2.2e-6
-/// of the largest force and 9e-8 absolute in energy; Q16.16 12 LSB (2^-16) in a force
+/// (forces up to 3.1, energies 0.002 to 2.7; four damped cases where the definite differential
+/// clamps its diagonal block), against the independent numpy implementation
+/// (`tests/data/gen_fem_vectors.py`): f64 within 1e-10 relative. f32 and Q16.16 within their
+/// rounding of inputs, rest data and every product: measured f32 2.2e-6 of the largest force,
+/// and in energy 1.2e-8 times its sensitivity to the positions' rounding (tolerance: one
+/// f32 epsilon, the energy's change when every coordinate rounds by a unit);
+/// Q16.16 12 LSB (2^-16) in a force
 /// (corotated 3D with damping: the SVD's rotations round) and 6 LSB in an energy. Tolerances
 /// about twice those.
 #[test]
 fn forces_match_an_independent_implementation() {
     let cases = references();
-    assert_eq!(cases.len(), 16);
+    assert_eq!(cases.len(), 20);
     let lsb = 1.0 / 65536.0;
     let (mut f32_worst, mut q16_worst) = ((0.0_f64, 0.0_f64), (0.0_f64, 0.0_f64));
     for r in &cases {
@@ -454,11 +508,11 @@ fn forces_match_an_independent_implementation() {
         };
         let case = format!("{:?} {}D rayleigh {}", r.model, r.d, r.rayleigh);
         assert!(wide[0] <= 1e-10 * wide[1] && wide[2] <= 1e-10 * r.energy.abs(), "{case}: {wide:?}");
-        f32_worst = (f32_worst.0.max(single[0] / single[1]), f32_worst.1.max(single[2]));
+        f32_worst = (f32_worst.0.max(single[0] / single[1]), f32_worst.1.max(single[2] / single[3]));
         q16_worst = (q16_worst.0.max(q16[0] / lsb), q16_worst.1.max(q16[2] / lsb));
     }
     println!("worst: f32 {f32_worst:?} (force relative, energy), q16.16 {q16_worst:?} LSB");
-    assert!(f32_worst.0 <= 5e-6 && f32_worst.1 <= 2e-7, "f32 {f32_worst:?}");
+    assert!(f32_worst.0 <= 5e-6 && f32_worst.1 <= f64::from(f32::EPSILON), "f32 {f32_worst:?}");
     assert!(q16_worst.0 <= 24.0 && q16_worst.1 <= 12.0, "q16.16 {q16_worst:?}");
 }
 
