@@ -1,11 +1,15 @@
 //! The scenarios the firmware runs on every board and the host test runs on the PC: a damped
 //! oscillator and an 8 x 8 lattice (zero-rest-length springs, pinned boundary, lifted centre),
-//! in f32 and Q16.16, with Forward Euler and a higher-order integrator. Each reports an FNV-1a
+//! in f32 and Q16.16, with Forward Euler and a higher-order integrator, and a 6 x 6 corotated
+//! finite-element membrane in Q16.16 with backward Euler. Each reports an FNV-1a
 //! digest of the raw bits of its final state. Pure `no_std` code over `motes`, which the host
 //! test (`tests/suite/firmware_digests.rs`) runs too.
 
 use fixed::types::I16F16;
-use motes::{AnchorSpring, ForwardEuler, Integrator, Midpoint, Particle, Rk4, Scalar, Spring, StepError, System};
+use motes::{
+    AnchorSpring, BackwardEuler, FiniteElements, ForwardEuler, Integrator, Material, Midpoint, Model, Particle, Rk4,
+    Scalar, Simplex, Spring, StepError, System,
+};
 
 /// Sub-steps per scenario.
 pub const STEPS: usize = 200;
@@ -123,6 +127,96 @@ pub fn lattice_run<S: RawBits, I: Integrator<S, 3>, const K: usize>(mut integrat
     Ok(digest(sys.positions(), sys.velocities()))
 }
 
+/// Membrane side (cells).
+pub const MEMBRANE_CELLS: usize = 6;
+/// Membrane nodes.
+pub const MEMBRANE_NODES: usize = (MEMBRANE_CELLS + 1) * (MEMBRANE_CELLS + 1);
+/// Membrane triangles (two per cell).
+pub const MEMBRANE_TRIANGLES: usize = 2 * MEMBRANE_CELLS * MEMBRANE_CELLS;
+/// Backward Euler steps of the membrane.
+pub const MEMBRANE_STEPS: usize = 10;
+
+/// The 6 x 6 corotated membrane (MembraneStretch3's material: mu 1, lambda 4, Rayleigh 0.05,
+/// density 1e2, lumped masses) on the unit square, its first and last columns pinned and
+/// pulled apart by 0.1 each, so that the sheet starts stretched to 1.2 and relaxes; node
+/// `(i, j)` = id `i (CELLS + 1) + j`, each cell split as the seed repository splits it. Fills
+/// `elements` and `particles`.
+#[inline(never)]
+pub fn membrane_parts<S: Scalar>(
+    elements: &mut [Simplex<S, 2>; MEMBRANE_TRIANGLES],
+    particles: &mut [Particle<S, 2>; MEMBRANE_NODES],
+) -> Result<Material<S>, StepError> {
+    let bad = |_| StepError::InvalidTimeStep;
+    let n = MEMBRANE_CELLS + 1;
+    let dx = 1.0 / MEMBRANE_CELLS as f64;
+    let mut rest = [[S::ZERO; 2]; MEMBRANE_NODES];
+    for (id, r) in rest.iter_mut().enumerate() {
+        *r = [s((id / n) as f64 * dx), s((id % n) as f64 * dx)];
+    }
+    let id = |i: usize, j: usize| (i * n + j) as u32;
+    let mut k = 0;
+    for i in 0..MEMBRANE_CELLS {
+        for j in 0..MEMBRANE_CELLS {
+            for tri in [[id(i, j), id(i + 1, j), id(i + 1, j + 1)], [id(i, j), id(i + 1, j + 1), id(i, j + 1)]] {
+                if let Some(slot) = elements.get_mut(k) {
+                    *slot = Simplex::new(&tri, &rest).map_err(bad)?;
+                    k += 1;
+                }
+            }
+        }
+    }
+    let material =
+        Material::new(Model::Corotated, S::ONE, s(4.0)).and_then(|m| m.with_rayleigh(s(0.05))).map_err(bad)?;
+    let mut masses = [S::ZERO; MEMBRANE_NODES];
+    FiniteElements::new(material, &elements[..]).and_then(|f| f.lumped_masses(100.0, &mut masses)).map_err(bad)?;
+    for (node, (p, m)) in particles.iter_mut().zip(masses).enumerate() {
+        let i = node / n;
+        let x = (i as f64 * dx - 0.5) * 1.2 + 0.5;
+        let position = [s(x), s((node % n) as f64 * dx)];
+        *p = if i == 0 || i == MEMBRANE_CELLS {
+            Particle::pinned(position, [S::ZERO; 2])
+        } else {
+            Particle::free(position, [S::ZERO; 2], m)
+        }
+        .map_err(bad)?;
+    }
+    Ok(material)
+}
+
+/// The membrane stepped [`MEMBRANE_STEPS`] times by 0.1 with backward Euler: its final
+/// positions and velocities written to `x` and `v`.
+#[inline(never)]
+pub fn membrane<S: Scalar>(
+    x: &mut [[S; 2]; MEMBRANE_NODES],
+    v: &mut [[S; 2]; MEMBRANE_NODES],
+) -> Result<(), StepError> {
+    let bad = |_| StepError::InvalidTimeStep;
+    let particle = Particle::pinned([S::ZERO; 2], [S::ZERO; 2]).map_err(bad)?;
+    let unit = [[S::ZERO; 2], [S::ONE, S::ZERO], [S::ZERO, S::ONE]];
+    let element = Simplex::new(&[0, 1, 2], &unit).map_err(bad)?;
+    let (mut elements, mut particles) = ([element; MEMBRANE_TRIANGLES], [particle; MEMBRANE_NODES]);
+    let material = membrane_parts(&mut elements, &mut particles)?;
+    let fem = FiniteElements::new(material, &elements[..]).map_err(bad)?;
+    // Borrowed out of the `Result`, not moved (a move copies the system on the stack).
+    let mut built: Result<System<S, _, MEMBRANE_NODES, 2, 6>, _> = System::with_buffers(&particles, fem);
+    let Ok(sys) = &mut built else { return Err(StepError::InvalidTimeStep) };
+    let mut integrator = BackwardEuler::default();
+    for _ in 0..MEMBRANE_STEPS {
+        sys.step(&mut integrator, s(0.1))?;
+    }
+    x.copy_from_slice(sys.positions());
+    v.copy_from_slice(sys.velocities());
+    Ok(())
+}
+
+/// The digest of [`membrane`]'s final state.
+#[inline(never)]
+pub fn membrane_run<S: RawBits>() -> Result<u32, StepError> {
+    let (mut x, mut v) = ([[S::ZERO; 2]; MEMBRANE_NODES], [[S::ZERO; 2]; MEMBRANE_NODES]);
+    membrane(&mut x, &mut v)?;
+    Ok(digest(&x, &v))
+}
+
 /// Runs every scenario, reporting `(name, digest or error)`; with `LARGE` also the one that
 /// needs more RAM than a 16 KiB board has.
 pub fn all<const LARGE: bool>(report: &mut dyn FnMut(&str, Result<u32, StepError>)) {
@@ -139,4 +233,5 @@ pub fn all<const LARGE: bool>(report: &mut dyn FnMut(&str, Result<u32, StepError
     if LARGE {
         report("lattice-q16.16-midpoint", lattice_run::<I16F16, _, 3>(Midpoint));
     }
+    report("membrane-q16.16-backward-euler", membrane_run::<I16F16>());
 }
