@@ -225,9 +225,19 @@ impl<S: Scalar> Material<S> {
     /// the signed decomposition `F = U diag(s) V^T` ([`Frame`]). Triangles of St.
     /// Venant-Kirchhoff and neo-Hookean material whose exact derivative is definite
     /// ([`Material::definite_in_2d`]) take its closed form, without the decomposition.
+    #[inline]
     fn stress_differential<const D: usize>(&self, f: &Matrix<S, D>, df: &Matrix<S, D>) -> Option<Matrix<S, D>> {
+        if self.model == Model::Linear {
+            return self.linear_stress(&matrix::symmetric_part(df)?);
+        }
+        self.nonlinear_differential(f, df)
+    }
+
+    /// [`Material::stress_differential`] of the nonlinear models (kept out of line, so that the
+    /// linear model's stays small enough to inline).
+    #[inline(never)]
+    fn nonlinear_differential<const D: usize>(&self, f: &Matrix<S, D>, df: &Matrix<S, D>) -> Option<Matrix<S, D>> {
         match self.model {
-            Model::Linear => return self.linear_stress(&matrix::symmetric_part(df)?),
             Model::StVenantKirchhoff if self.definite_in_2d(f) == Some(true) => {
                 // dP = dF S + F (2 mu dE + lambda tr(dE) I), dE = sym(F^T dF)
                 let s = self.linear_stress(&self.strain(f)?)?;
