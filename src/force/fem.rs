@@ -225,7 +225,7 @@ impl<S: Scalar> Material<S> {
     /// the signed decomposition `F = U diag(s) V^T` ([`Frame`]). Triangles of St.
     /// Venant-Kirchhoff and neo-Hookean material whose exact derivative is definite
     /// ([`Material::definite_in_2d`]) take its closed form, without the decomposition.
-    #[inline]
+    #[inline(always)]
     fn stress_differential<const D: usize>(&self, f: &Matrix<S, D>, df: &Matrix<S, D>) -> Option<Matrix<S, D>> {
         if self.model == Model::Linear {
             return self.linear_stress(&matrix::symmetric_part(df)?);
