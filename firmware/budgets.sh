@@ -23,6 +23,7 @@ for b in "${boards[@]}"; do
   grep -q "^result ok" <<<"$out" || { echo "$1: firmware failed"; echo "$out"; exit 1; }
   got[stack.$1.f32-step]=$(awk '$2 == "lattice-f32-forward-euler-step" {print $3}' <<<"$out")
   got[stack.$1.q16-step]=$(awk '$2 == "lattice-q16.16-forward-euler-step" {print $3}' <<<"$out")
+  got[stack.$1.membrane-step]=$(awk '$2 == "membrane-q16.16-backward-euler-step" {print $3}' <<<"$out")
   for pair in "bench_begin bench_end f32" "bench_q_begin bench_q_end q16"; do
     set -- $b $pair
     s=0x$(nm "$elf" | awk -v n="$6" '$3 == n {print $1}')

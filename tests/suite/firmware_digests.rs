@@ -25,10 +25,8 @@ fn host_digests_equal_the_boards() {
 fn membrane_follows_f64() {
     use motes::fixed::types::I16F16;
     use scenarios::MEMBRANE_NODES;
-    let (mut x, mut v) = ([[0.0_f64; 2]; MEMBRANE_NODES], [[0.0_f64; 2]; MEMBRANE_NODES]);
-    scenarios::membrane(&mut x, &mut v).unwrap();
-    let (mut xq, mut vq) = ([[I16F16::ZERO; 2]; MEMBRANE_NODES], [[I16F16::ZERO; 2]; MEMBRANE_NODES]);
-    scenarios::membrane(&mut xq, &mut vq).unwrap();
+    let x: Vec<[f64; 2]> = scenarios::membrane(|x: &[[f64; 2]], _: &[[f64; 2]]| x.to_vec()).unwrap();
+    let xq: Vec<[I16F16; 2]> = scenarios::membrane(|x: &[[I16F16; 2]], _: &[[I16F16; 2]]| x.to_vec()).unwrap();
     let worst =
         x.iter().flatten().zip(xq.iter().flatten()).map(|(a, b)| (a - b.to_num::<f64>()).abs()).fold(0.0, f64::max);
     let moved = x.iter().flatten().zip(scenarios_rest()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);

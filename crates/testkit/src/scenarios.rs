@@ -183,38 +183,46 @@ pub fn membrane_parts<S: Scalar>(
     Ok(material)
 }
 
-/// The membrane stepped [`MEMBRANE_STEPS`] times by 0.1 with backward Euler: its final
-/// positions and velocities written to `x` and `v`.
+/// The membrane's system over `elements` (filled here), built out of line so that the
+/// particle specifications' frame is gone before the system steps (the Cortex-M0 board's
+/// 16 KiB cannot hold both).
 #[inline(never)]
-pub fn membrane<S: Scalar>(
-    x: &mut [[S; 2]; MEMBRANE_NODES],
-    v: &mut [[S; 2]; MEMBRANE_NODES],
-) -> Result<(), StepError> {
+pub fn membrane_system<S: Scalar>(
+    elements: &mut [Simplex<S, 2>; MEMBRANE_TRIANGLES],
+) -> Result<MembraneSystem<'_, S>, StepError> {
     let bad = |_| StepError::InvalidTimeStep;
     let particle = Particle::pinned([S::ZERO; 2], [S::ZERO; 2]).map_err(bad)?;
-    let unit = [[S::ZERO; 2], [S::ONE, S::ZERO], [S::ZERO, S::ONE]];
-    let element = Simplex::new(&[0, 1, 2], &unit).map_err(bad)?;
-    let (mut elements, mut particles) = ([element; MEMBRANE_TRIANGLES], [particle; MEMBRANE_NODES]);
-    let material = membrane_parts(&mut elements, &mut particles)?;
+    let mut particles = [particle; MEMBRANE_NODES];
+    let material = membrane_parts(elements, &mut particles)?;
     let fem = FiniteElements::new(material, &elements[..]).map_err(bad)?;
+    System::with_buffers(&particles, fem).map_err(bad)
+}
+
+/// The membrane's system type: 49 nodes in 2D, the buffers backward Euler needs.
+pub type MembraneSystem<'a, S> = System<S, FiniteElements<S, 2, &'a [Simplex<S, 2>]>, MEMBRANE_NODES, 2, 6>;
+
+/// The membrane stepped [`MEMBRANE_STEPS`] times by 0.1 with backward Euler: `finish` of its
+/// final positions and velocities (read in place: the Cortex-M0 board's 16 KiB cannot spare
+/// a copy).
+#[inline(never)]
+pub fn membrane<S: Scalar, R>(finish: impl FnOnce(&[[S; 2]], &[[S; 2]]) -> R) -> Result<R, StepError> {
+    let unit = [[S::ZERO; 2], [S::ONE, S::ZERO], [S::ZERO, S::ONE]];
+    let element = Simplex::new(&[0, 1, 2], &unit).map_err(|_| StepError::InvalidTimeStep)?;
+    let mut elements = [element; MEMBRANE_TRIANGLES];
     // Borrowed out of the `Result`, not moved (a move copies the system on the stack).
-    let mut built: Result<System<S, _, MEMBRANE_NODES, 2, 6>, _> = System::with_buffers(&particles, fem);
+    let mut built = membrane_system(&mut elements);
     let Ok(sys) = &mut built else { return Err(StepError::InvalidTimeStep) };
     let mut integrator = BackwardEuler::default();
     for _ in 0..MEMBRANE_STEPS {
         sys.step(&mut integrator, s(0.1))?;
     }
-    x.copy_from_slice(sys.positions());
-    v.copy_from_slice(sys.velocities());
-    Ok(())
+    Ok(finish(sys.positions(), sys.velocities()))
 }
 
 /// The digest of [`membrane`]'s final state.
 #[inline(never)]
 pub fn membrane_run<S: RawBits>() -> Result<u32, StepError> {
-    let (mut x, mut v) = ([[S::ZERO; 2]; MEMBRANE_NODES], [[S::ZERO; 2]; MEMBRANE_NODES]);
-    membrane(&mut x, &mut v)?;
-    Ok(digest(&x, &v))
+    membrane(|x: &[[S; 2]], v: &[[S; 2]]| digest(x, v))
 }
 
 /// Runs every scenario, reporting `(name, digest or error)`; with `LARGE` also the one that
