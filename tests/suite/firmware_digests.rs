@@ -24,7 +24,6 @@ fn host_digests_equal_the_boards() {
 #[test]
 fn membrane_follows_f64() {
     use motes::fixed::types::I16F16;
-    use scenarios::MEMBRANE_NODES;
     let x: Vec<[f64; 2]> = scenarios::membrane(|x: &[[f64; 2]], _: &[[f64; 2]]| x.to_vec()).unwrap();
     let xq: Vec<[I16F16; 2]> = scenarios::membrane(|x: &[[I16F16; 2]], _: &[[I16F16; 2]]| x.to_vec()).unwrap();
     let worst =
