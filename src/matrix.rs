@@ -254,8 +254,14 @@ fn perpendicular<S: Scalar, const D: usize>(before: &[[S; D]]) -> Option<[S; D]>
     Some(u)
 }
 
-/// The plane pairs of the cyclic sweeps: `(0, 1)` in 2D; `(0, 1), (0, 2), (1, 2)` in 3D.
-pub(crate) const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+/// The index pairs `i < j`, the planes of the cyclic sweeps.
+const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+
+/// The index pairs `i < j` of a `D x D` matrix: `(0, 1)` in 2D; `(0, 1), (0, 2), (1, 2)` in 3D
+/// (none for another size).
+pub(crate) fn pairs<const D: usize>() -> &'static [(usize, usize)] {
+    PAIRS.get(..if D == 2 { 1 } else { 3 }).filter(|_| D == 2 || D == 3).unwrap_or(&[])
+}
 
 /// Cyclic Jacobi sweeps that diagonalise a symmetric matrix of size 2 (one sweep, exact up to
 /// rounding) or 3.
@@ -263,9 +269,9 @@ const SWEEPS_3D: usize = 6;
 
 /// The eigen-decomposition of a symmetric 2 x 2 or 3 x 3 matrix `a` by cyclic Jacobi
 /// rotations (one in 2D, [`SWEEPS_3D`] sweeps in 3D: a fixed count, the same in every
-/// scalar): `(J^T a J, J)` with `J` the product of the rotations, whose columns are the
-/// eigenvectors of the (nearly) diagonal first matrix's diagonal entries. Not sorted. `None`
-/// on overflow or for another size.
+/// scalar): `(J^T a J, J)` with `J` the product of the rotations: the first is diagonal up to
+/// rounding, its diagonal the eigenvalues, and the columns of `J` are their eigenvectors. Not
+/// sorted. `None` on overflow or for another size.
 pub(crate) fn symmetric_eigen<S: Scalar, const D: usize>(a: &Matrix<S, D>) -> Option<(Matrix<S, D>, Matrix<S, D>)> {
     if !(D == 2 || D == 3) {
         return None;
@@ -276,7 +282,7 @@ pub(crate) fn symmetric_eigen<S: Scalar, const D: usize>(a: &Matrix<S, D>) -> Op
     for (r, row) in v.iter_mut().enumerate() {
         *row.get_mut(r)? = S::ONE;
     }
-    let pairs = PAIRS.get(..if D == 2 { 1 } else { 3 })?;
+    let pairs = pairs::<D>();
     for _ in 0..if D == 2 { 1 } else { SWEEPS_3D } {
         for &(p, q) in pairs {
             // tan 2 phi = 2 a_pq / (a_qq - a_pp), |phi| <= pi / 4, from its cosine and sine

@@ -274,7 +274,7 @@ impl<S: Scalar> Material<S> {
                 }
             }
         }
-        for (n, &(i, j)) in matrix::PAIRS.get(..if D == 2 { 1 } else { 3 })?.iter().enumerate() {
+        for (n, &(i, j)) in matrix::pairs::<D>().iter().enumerate() {
             let (gij, gji) = (*g.get(i)?.get(j)?, *g.get(j)?.get(i)?);
             // the symmetric part (g_ij + g_ji)/2 and the antisymmetric (g_ij - g_ji)/2
             let sym = crate::vector::half(gij.checked_add(gji)?)?.checked_mul(*k.sym.get(n)?)?;
@@ -354,7 +354,7 @@ impl<S: Scalar> Material<S> {
     /// replaced by `Q diag(max(w, 0)) Q^T` from its Jacobi eigen-decomposition `A = Q diag(w)
     /// Q^T`.
     fn frame<const D: usize>(&self, f: &Matrix<S, D>) -> Option<Frame<S, D>> {
-        let pairs = matrix::PAIRS.get(..if D == 2 { 1 } else { 3 })?;
+        let pairs = matrix::pairs::<D>();
         let (mut sym, mut anti) = ([S::ZERO; 3], [S::ZERO; 3]);
         let (u, v, d, a) = match self.model {
             Model::Corotated => {
@@ -434,21 +434,15 @@ impl<S: Scalar> Material<S> {
             *x = x.checked_add(*d.get(i)?)?;
         }
         let (w, q) = matrix::symmetric_eigen(&m)?;
-        let mut out = [[S::ZERO; D]; D];
-        for (i, row) in out.iter_mut().enumerate() {
-            for (j, x) in row.iter_mut().enumerate() {
-                let mut acc = S::ZERO;
-                for k in 0..D {
-                    let wk = *w.get(k)?.get(k)?;
-                    if wk > S::ZERO {
-                        let (qi, qj) = (*q.get(i)?.get(k)?, *q.get(j)?.get(k)?);
-                        acc = acc.checked_add(qi.checked_mul(wk)?.checked_mul(qj)?)?;
-                    }
-                }
-                *x = acc;
+        // Q diag(max(w, 0)), then times Q^T
+        let mut scaled = q;
+        for row in &mut scaled {
+            for (k, x) in row.iter_mut().enumerate() {
+                let wk = *w.get(k)?.get(k)?;
+                *x = if wk > S::ZERO { x.checked_mul(wk)? } else { S::ZERO };
             }
         }
-        Some(out)
+        matrix::mul(&scaled, &matrix::transpose(&q))
     }
 
     /// A bound on the spectral norm of `dF -> dP(F; dF)`, for the advisor: `2 mu + lambda` for
