@@ -161,7 +161,7 @@ fn particles<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Made<S, D
             }
         }
     }
-    let name = |i: usize, f: &str| particle_field(lattice.as_ref(), i, f);
+    let name = |i: usize, f: &str| particle_field(scenario, lattice.as_ref(), i, f);
     let lumped = lumped_masses::<D>(scenario, &specs, lattice.as_ref())?;
     let mut particles = Vec::with_capacity(specs.len());
     for (i, p) in specs.iter().enumerate() {
@@ -190,12 +190,20 @@ fn element_nodes(scenario: &Scenario, lattice: Option<&Lattice>) -> Vec<(Vec<usi
         let shape = if l.sheet.is_some() { "triangle" } else { "tetrahedron" };
         out.extend(l.elements.iter().enumerate().map(|(i, e)| (e.clone(), format!("lattice.elements ({shape} {i})"))));
     }
-    out.extend(scenario.elements.iter().enumerate().map(|(i, e)| (e.clone(), format!("element[{i}].nodes"))));
+    let from_mesh = scenario.mesh.as_ref().map_or(0, |m| m.elements);
+    out.extend(scenario.elements.iter().enumerate().map(|(i, e)| {
+        let field = match &scenario.mesh {
+            Some(m) if i < from_mesh => format!("mesh.file ({} element {i})", m.file),
+            _ => format!("element[{}].nodes", i - from_mesh),
+        };
+        (e.clone(), field)
+    }));
     out
 }
 
 /// The rest positions of the particles in `S`: `rest_position`, else the position.
 fn rest_positions<S: Scalar, const D: usize>(
+    scenario: &Scenario,
     specs: &[ParticleSpec],
     lattice: Option<&Lattice>,
 ) -> Result<Vec<[S; D]>, ScenarioError> {
@@ -205,7 +213,7 @@ fn rest_positions<S: Scalar, const D: usize>(
         .map(|(i, p)| {
             vector::<S, D>(
                 p.rest_position.as_ref().unwrap_or(&p.position),
-                &particle_field(lattice, i, "rest_position"),
+                &particle_field(scenario, lattice, i, "rest_position"),
             )
         })
         .collect()
@@ -217,7 +225,7 @@ fn simplices<S: Scalar, const D: usize>(
     specs: &[ParticleSpec],
     lattice: Option<&Lattice>,
 ) -> Result<Vec<Simplex<S, D>>, ScenarioError> {
-    let rest = rest_positions::<S, D>(specs, lattice)?;
+    let rest = rest_positions::<S, D>(scenario, specs, lattice)?;
     let mut out = Vec::new();
     for (nodes, field) in element_nodes(scenario, lattice) {
         let ids: Vec<u32> = nodes.iter().map(|&n| u32::try_from(n).unwrap_or(u32::MAX)).collect();
@@ -277,10 +285,16 @@ fn finite_elements<S: Scalar, const D: usize>(
     FiniteElements::new(material, elements).map_err(|e| library("material", e))
 }
 
-/// The name of particle `i`'s field `f` in errors: a lattice node or an explicit particle.
-fn particle_field(lattice: Option<&Lattice>, i: usize, f: &str) -> String {
+/// The name of particle `i`'s field `f` in errors: a lattice node, a mesh node or an explicit
+/// particle.
+fn particle_field(scenario: &Scenario, lattice: Option<&Lattice>, i: usize, f: &str) -> String {
     let offset = lattice.map_or(0, |l| l.particles.len());
-    if i < offset { format!("lattice node {i} {f}") } else { format!("particle[{}].{f}", i - offset) }
+    let Some(j) = i.checked_sub(offset) else { return format!("lattice node {i} {f}") };
+    match &scenario.mesh {
+        Some(m) if j < m.numbers.len() => format!("mesh.file ({} node {}) {f}", m.file, m.numbers[j]),
+        Some(m) => format!("particle[{}].{f}", j - m.numbers.len()),
+        None => format!("particle[{j}].{f}"),
+    }
 }
 
 /// Builds the system in `S` (after the lattice's initial relaxation).
@@ -326,7 +340,8 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
     }
     let (gravity, drag) = uniform::<S, D>(scenario)?;
     let elements = finite_elements::<S, D>(scenario, &specs, lattice.as_ref())?;
-    let system = new_system(&particles, (Springs::new(springs), anchors, gravity, drag, elements), lattice.as_ref())?;
+    let system =
+        new_system(scenario, &particles, (Springs::new(springs), anchors, gravity, drag, elements), lattice.as_ref())?;
     Ok((system, lattice))
 }
 
@@ -359,7 +374,7 @@ pub fn build_grid<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Opti
     let grid =
         GridSprings::new(rows, cols, k).and_then(|g| g.with_damping(b)).map_err(|e| library("lattice.stiffness", e))?;
     let (gravity, drag) = uniform::<S, D>(scenario)?;
-    let system = new_system(&particles, (grid, gravity, drag), lattice.as_ref())?;
+    let system = new_system(scenario, &particles, (grid, gravity, drag), lattice.as_ref())?;
     Ok(Some((system, lattice)))
 }
 
@@ -377,12 +392,15 @@ fn uniform<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<(Gravity<S,
 
 /// The system of `particles` and `forces`, its errors named by field.
 fn new_system<S: Scalar, F: Force<S, D>, const D: usize>(
+    scenario: &Scenario,
     particles: &[Particle<S, D>],
     forces: F,
     lattice: Option<&Lattice>,
 ) -> Result<DynSystem<S, F, D>, ScenarioError> {
     DynSystem::new(particles, forces).map_err(|e| match e {
-        ConfigError::Overflow { index: Some(i), .. } => config(particle_field(lattice, i, "mass"), e.to_string()),
+        ConfigError::Overflow { index: Some(i), .. } => {
+            config(particle_field(scenario, lattice, i, "mass"), e.to_string())
+        }
         other => config("scenario", other.to_string()),
     })
 }

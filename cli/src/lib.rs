@@ -9,6 +9,7 @@ pub mod exit;
 pub mod integrators;
 pub mod lattice;
 pub mod mesh;
+pub mod meshfile;
 pub mod output;
 pub mod scenario;
 pub mod simulate;

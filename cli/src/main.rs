@@ -142,8 +142,26 @@ fn load(input: &Input) -> Result<Loaded, Failure> {
     }
     let text = String::from_utf8(bytes).map_err(|e| cannot(&format!("not UTF-8 text ({e})")))?;
     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
-    let scenario = scenario::parse_with_overrides(&text, &input.set, stem).map_err(|e| Failure::usage(path, &e))?;
+    let folder = path.parent().unwrap_or(Path::new("."));
+    let read = |name: &str| read_mesh(&folder.join(name));
+    let scenario =
+        scenario::parse_with_overrides(&text, &input.set, stem, &read).map_err(|e| Failure::usage(path, &e))?;
     Ok(Loaded { text, scenario })
+}
+
+/// The largest mesh file read (a 20^3-cell tetrahedral block is about 2 MiB in Gmsh's format).
+const MAX_MESH: u64 = 256 << 20;
+
+/// The text of a mesh file a scenario names, or why it cannot be read.
+fn read_mesh(path: &Path) -> Result<String, String> {
+    let cannot = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let file = std::fs::File::open(path).map_err(|e| cannot(&e))?;
+    let mut bytes = Vec::new();
+    file.take(MAX_MESH + 1).read_to_end(&mut bytes).map_err(|e| cannot(&e))?;
+    if bytes.len() as u64 > MAX_MESH {
+        return Err(cannot(&format!("larger than {}, the limit for mesh files", Size(MAX_MESH))));
+    }
+    String::from_utf8(bytes).map_err(|e| cannot(&format!("not UTF-8 text ({e})")))
 }
 
 /// Refuses a scenario whose estimated needs are above the limits.

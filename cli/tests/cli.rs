@@ -71,7 +71,10 @@ fn every_shipped_scenario_runs() {
         assert_eq!(csv.lines().next().unwrap().split(',').count(), 3 + 2 * dims);
         let usd = std::fs::read_to_string(file("usda")).unwrap();
         assert!(usd.starts_with("#usda 1.0"));
-        assert!(usd.contains(if text.contains("[lattice]") { "def Mesh" } else { "def Points" }), "{name}");
+        assert!(
+            usd.contains(if text.contains("[lattice]") || text.contains("[mesh]") { "def Mesh" } else { "def Points" }),
+            "{name}"
+        );
         assert!(usd.contains(if dims == 2 { "upAxis = \"Y\"" } else { "upAxis = \"Z\"" }), "{name}");
         let png = std::fs::read(file("png")).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
@@ -972,4 +975,143 @@ fn tetrahedral_blocks_run_and_write_their_boundary() {
         let path = write(dir.path(), "bad.toml", &text.replacen(from, to, 1));
         motes().arg("check").arg(&path).assert().code(2).stderr(predicate::str::contains(message));
     }
+}
+
+/// The scenario `name` with its `[mesh]` section replaced by `explicit` (particles and
+/// elements).
+fn without_mesh(name: &str, explicit: &str) -> String {
+    let text = std::fs::read_to_string(scenario(name)).unwrap();
+    let start = text.find("[mesh]").unwrap();
+    let end = text[start..].find("\n\n").map_or(text.len(), |e| start + e + 2);
+    format!("{}{}\n{explicit}", &text[..start], &text[end..])
+}
+
+/// The shipped Gmsh meshes, read by the tool, give the run that Gmsh's own reading of them gives
+/// (`cli/tests/data/*-explicit.toml`, written from Gmsh's API by `scenarios/meshes/gen_meshes.py`:
+/// the nodes, the elements, and the nodes of the physical group "left" pinned), bit for bit; in
+/// f32 and, for the plate, Q16.16.
+#[test]
+fn gmsh_meshes_give_the_run_of_gmshs_own_reading() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    for (name, explicit, scalars, steps) in [
+        ("gmsh-plate", "plate-explicit.toml", &["f32", "q16.16"][..], 40),
+        ("gmsh-beam", "beam-explicit.toml", &["f32"], 3),
+    ] {
+        let text = without_mesh(name, &std::fs::read_to_string(data.join(explicit)).unwrap());
+        let reference = write(dir.path(), "reference.toml", &text);
+        for scalar in scalars {
+            let run = |path: &Path, csv: &str| {
+                let csv = dir.path().join(csv);
+                let set = format!("simulation.scalar={scalar}");
+                let steps = format!("simulation.steps={steps}");
+                motes()
+                    .args(["run", "--quiet", "--set", &set, "--set", &steps, "--csv"])
+                    .arg(&csv)
+                    .arg(path)
+                    .assert()
+                    .success();
+                std::fs::read_to_string(csv).unwrap()
+            };
+            let (a, b) = (run(&scenario(name), "mesh.csv"), run(&reference, "reference.csv"));
+            assert_eq!(a.lines().count(), b.lines().count(), "{name} {scalar}");
+            assert!(a == b, "{name} {scalar}: the runs differ");
+            // the clamped side stays, the rest moves
+            let rows: Vec<&str> = a.lines().collect();
+            assert!(rows.len() > 2 * (steps + 1), "{name}");
+        }
+        let usd = dir.path().join("mesh.usda");
+        motes()
+            .args(["run", "--quiet", "--set", "simulation.steps=0", "--usd"])
+            .arg(&usd)
+            .arg(scenario(name))
+            .assert()
+            .success();
+        let usd = std::fs::read_to_string(usd).unwrap();
+        assert!(usd.contains(if name == "gmsh-plate" {
+            "def Mesh \"MeshSurface\""
+        } else {
+            "def Mesh \"MeshBoundarySurface\""
+        }));
+    }
+}
+
+/// An OBJ sheet of quads and triangles (as Blender writes them, with normals and texture
+/// coordinates) runs as its fan of triangles given as elements; mistakes in a mesh file or in
+/// `[mesh]` are named with their lines.
+#[test]
+fn obj_sheets_run_and_mesh_mistakes_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = "# Blender\no sheet\nv 0 0 0\nv 0.1 0 0\nv 0.2 0 0\nv 0 0.1 0\nv 0.1 0.1 0\nv 0.2 0.1 0\nv 0.1 0.2 0\n\
+               vt 0 0\nvn 0 0 1\ns off\nf 1/1/1 2/1/1 5/1/1 4/1/1\nf 2/1/1 3/1/1 6/1/1 5/1/1\nf 4//1 5//1 7//1\n";
+    std::fs::write(dir.path().join("sheet.obj"), obj).unwrap();
+    let head = "[simulation]\nscalar = \"f64\"\ndimensions = 2\nintegrator = \"backward-euler\"\ndt = 0.05\nsteps = 20\n\n\
+                [material]\nmodel = \"stvk\"\nmu = 1.0\nlambda = 2.0\ndensity = 100.0\n\n[gravity]\nacceleration = [0.0, -1.0]\n\n";
+    let mesh = write(dir.path(), "obj.toml", &format!("{head}[mesh]\nfile = \"sheet.obj\"\npinned = [1, 2, 3]\n"));
+    let mut explicit = head.to_owned();
+    for (i, [x, y]) in
+        [[0.0, 0.0], [0.1, 0.0], [0.2, 0.0], [0.0, 0.1], [0.1, 0.1], [0.2, 0.1], [0.1, 0.2]].iter().enumerate()
+    {
+        let pin = if i < 3 { "pinned = true\n" } else { "" };
+        explicit += &format!("[[particle]]\nposition = [{x:?}, {y:?}]\n{pin}\n");
+    }
+    for nodes in [[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [3, 4, 6]] {
+        explicit += &format!("[[element]]\nnodes = {nodes:?}\n\n");
+    }
+    let explicit = write(dir.path(), "explicit.toml", &explicit);
+    let run = |path: &Path| {
+        let csv = dir.path().join("out.csv");
+        motes().args(["run", "--quiet", "--csv"]).arg(&csv).arg(path).assert().success();
+        std::fs::read_to_string(csv).unwrap()
+    };
+    let a = run(&mesh);
+    assert_eq!(a, run(&explicit));
+    assert!(csv_rows(&dir.path().join("out.csv")).len() == 21 * 7);
+    // the mistakes: (the scenario's [mesh], the mesh file, the message)
+    let cases = [
+        ("file = \"missing.obj\"\n", obj, "line 18: mesh.file: cannot read"),
+        ("file = \"sheet.vtk\"\n", obj, "mesh.file: \"sheet.vtk\": expected a Gmsh .msh"),
+        ("file = \"sheet.obj\"\npinned = [9]\n", obj, "mesh.pinned[0]: 9 is not a node of the mesh"),
+        (
+            "file = \"sheet.obj\"\npinned_groups = [\"left\"]\n",
+            obj,
+            "\"left\" is not a physical group of the mesh (it has: none)",
+        ),
+        (
+            "file = \"sheet.obj\"\n",
+            &obj.replace("v 0.1 0.2 0", "v 0.1 0.2 0.5"),
+            "sheet.obj: line 9: node 7 has z = 0.5",
+        ),
+        (
+            "file = \"sheet.obj\"\n",
+            &obj.replace("f 4//1 5//1 7//1", "f 4//1 5//1 8//1"),
+            "sheet.obj: line 15: face: vertex 8",
+        ),
+        ("file = \"sheet.obj\"\nmass = -1.0\n", obj, "mesh.mass: must be greater than zero"),
+    ];
+    for (section, file, message) in cases {
+        std::fs::write(dir.path().join("sheet.obj"), file).unwrap();
+        let path = write(dir.path(), "bad.toml", &format!("{head}[mesh]\n{section}"));
+        motes().arg("check").arg(&path).assert().code(2).stderr(predicate::str::contains(message));
+    }
+    std::fs::write(dir.path().join("sheet.obj"), obj).unwrap();
+    let lattice = format!(
+        "{head}[mesh]\nfile = \"sheet.obj\"\n\n[lattice]\ncells = [2, 2]\nspacing = 0.1\nelements = \"triangles\"\n"
+    );
+    let path = write(dir.path(), "bad.toml", &lattice);
+    motes()
+        .arg("check")
+        .arg(&path)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("a [lattice] or a [mesh], not both"));
+    let gmsh = std::fs::read_to_string(scenarios().join("meshes/plate-with-hole.msh")).unwrap();
+    std::fs::write(dir.path().join("plate.msh"), gmsh.replacen("4.1 0 8", "2.2 0 8", 1)).unwrap();
+    let path = write(dir.path(), "bad.toml", &format!("{head}[mesh]\nfile = \"plate.msh\"\n"));
+    motes()
+        .arg("check")
+        .arg(&path)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("plate.msh: line 2: Gmsh format version 2.2: only version 4.1 ASCII is read"));
 }

@@ -9,7 +9,16 @@ mod source;
 use std::fmt;
 
 pub use overrides::{apply_overrides, locate, parse_with_overrides};
-pub use sections::parse;
+pub use sections::{parse, parse_reading};
+
+/// Reads a file a scenario names (`mesh.file`), by the name as written there, to its text;
+/// `Err` says why it cannot. The host tool reads relative to the scenario's folder.
+pub type ReadFile<'a> = &'a dyn Fn(&str) -> Result<String, String>;
+
+/// A [`ReadFile`] that reads nothing: scenarios that name no file.
+pub fn no_files(name: &str) -> Result<String, String> {
+    Err(format!("\"{name}\": files are not read here"))
+}
 
 /// A rejected scenario or command line: exit code 2.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -89,6 +98,18 @@ pub struct MaterialSpec {
     pub density: Option<f64>,
     /// Lower clamp of the singular values (corotated).
     pub threshold: Option<f64>,
+}
+
+/// A validated `[mesh]`: where the mesh's particles and elements came from (they are the
+/// first of [`Scenario::particles`] and [`Scenario::elements`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshSpec {
+    /// The file, as the scenario names it.
+    pub file: String,
+    /// The file's number of each particle of the mesh (Gmsh node tag, OBJ vertex number).
+    pub numbers: Vec<u64>,
+    /// How many elements the mesh gave.
+    pub elements: usize,
 }
 
 /// A validated anchor spring.
@@ -252,7 +273,8 @@ pub struct Scenario {
     pub steps: usize,
     /// Record every n-th sub-step.
     pub output_every: usize,
-    /// Explicit particles (a lattice's nodes come first, then these).
+    /// Particles: a `[mesh]`'s nodes, then the `[[particle]]`s (a lattice's nodes come first,
+    /// then these).
     pub particles: Vec<ParticleSpec>,
     /// Anchor springs.
     pub anchors: Vec<AnchorSpec>,
@@ -268,6 +290,8 @@ pub struct Scenario {
     pub plot: Option<Vec<usize>>,
     /// The finite elements' material.
     pub material: Option<MaterialSpec>,
-    /// Finite elements: D + 1 particle indices each.
+    /// Finite elements: D + 1 particle indices each (a `[mesh]`'s, then the `[[element]]`s).
     pub elements: Vec<Vec<usize>>,
+    /// The mesh file the first particles and elements were read from.
+    pub mesh: Option<MeshSpec>,
 }

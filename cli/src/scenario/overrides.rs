@@ -4,7 +4,7 @@
 use std::str::FromStr;
 
 use super::source::Source;
-use super::{Scenario, ScenarioError, parse};
+use super::{ReadFile, Scenario, ScenarioError, parse_reading};
 
 /// Applies `--set KEY=VALUE` overrides to the TOML text. KEY is a dotted path into the
 /// document (`simulation.dt`, `particle.0.mass`, `lattice.block.offset`); tables missing on the
@@ -143,15 +143,22 @@ fn line_of(text: &str, name: &str) -> Option<usize> {
 /// name lines of the original text: a field set by `--set` is reported as that option, and
 /// any other field at its line in the original (the overrides may have shifted lines).
 ///
+/// Files it names are read with `read`.
+///
 /// # Errors
 ///
-/// As [`parse`] and [`apply_overrides`].
-pub fn parse_with_overrides(text: &str, overrides: &[String], default_name: &str) -> Result<Scenario, ScenarioError> {
+/// As [`parse_reading`] and [`apply_overrides`].
+pub fn parse_with_overrides(
+    text: &str,
+    overrides: &[String],
+    default_name: &str,
+    read: ReadFile<'_>,
+) -> Result<Scenario, ScenarioError> {
     if overrides.is_empty() {
-        return parse(text, default_name);
+        return parse_reading(text, default_name, read);
     }
     let modified = apply_overrides(text, overrides)?;
-    parse(&modified, default_name).map_err(|e| locate(text, overrides, e))
+    parse_reading(&modified, default_name, read).map_err(|e| locate(text, overrides, e))
 }
 
 /// Names where an error of a scenario built from `text` and `overrides` comes from: a field

@@ -20,6 +20,17 @@ pub(super) struct RawScenario {
     pub(super) material: Option<Spanned<RawMaterial>>,
     #[serde(default)]
     pub(super) element: Vec<Spanned<RawElement>>,
+    pub(super) mesh: Option<Spanned<RawMesh>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawMesh {
+    pub(super) file: Spanned<String>,
+    pub(super) mass: Option<Spanned<f64>>,
+    pub(super) velocity: Option<Spanned<Vec<f64>>>,
+    pub(super) pinned: Option<Spanned<Vec<i64>>>,
+    pub(super) pinned_groups: Option<Spanned<Vec<String>>>,
 }
 
 #[derive(Deserialize, Debug)]

@@ -5,20 +5,32 @@ use toml::Spanned;
 
 use super::overrides::parse_error;
 use super::raw::{
-    RawAnchor, RawElement, RawLattice, RawMaterial, RawParticle, RawPlot, RawScenario, RawSimulation, RawSpring,
+    RawAnchor, RawElement, RawLattice, RawMaterial, RawMesh, RawParticle, RawPlot, RawScenario, RawSimulation,
+    RawSpring,
 };
 use super::source::Source;
 use super::{
-    AnchorSpec, Faces, LatticeElements, LatticeSpec, MaterialSpec, Motion, ParticleSpec, Pinned, ScalarKind, Scenario,
-    ScenarioError, SpringSpec,
+    AnchorSpec, Faces, LatticeElements, LatticeSpec, MaterialSpec, MeshSpec, Motion, ParticleSpec, Pinned, ReadFile,
+    ScalarKind, Scenario, ScenarioError, SpringSpec,
 };
+use crate::meshfile::{self, Format, MeshFile};
 
-/// Parses and validates a scenario.
+/// Parses and validates a scenario that names no file (a `[mesh]` is refused).
 ///
 /// # Errors
 ///
 /// A [`ScenarioError`] naming the field and line of the first problem.
 pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> {
+    parse_reading(text, default_name, &super::no_files)
+}
+
+/// Parses and validates a scenario, reading the files it names (`mesh.file`) with `read`.
+///
+/// # Errors
+///
+/// A [`ScenarioError`] naming the field and line of the first problem; for a problem in a
+/// mesh file, the field `mesh.file` and the file's line in the message.
+pub fn parse_reading(text: &str, default_name: &str, read: ReadFile<'_>) -> Result<Scenario, ScenarioError> {
     let raw: RawScenario = toml::from_str(text).map_err(|e| parse_error(text, e.message(), e.span()))?;
     let src = Source { text };
     let sim = simulation(&src, &raw.simulation, default_name)?;
@@ -26,8 +38,15 @@ pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> 
     let material = raw.material.as_ref().map(|m| material(&src, m, dims)).transpose()?;
     let density = material.as_ref().is_some_and(|m| m.density.is_some());
     let lattice = raw.lattice.as_ref().map(|l| lattice(&src, l, dims, density)).transpose()?;
+    if let (Some(m), Some(_)) = (&raw.mesh, &raw.lattice) {
+        return src.err(m.span(), "mesh", "a scenario has a [lattice] or a [mesh], not both");
+    }
     let nodes = lattice.as_ref().map_or(0, LatticeSpec::node_count);
-    let particles = particles(&src, &raw.particle, dims, density)?;
+    let (mut particles, mesh_elements, mesh) = match &raw.mesh {
+        Some(m) => mesh(&src, m, dims, density, read)?,
+        None => (Vec::new(), Vec::new(), None),
+    };
+    particles.extend(self::particles(&src, &raw.particle, dims, density)?);
     let count = nodes + particles.len();
     if count == 0 {
         return src.err(
@@ -37,11 +56,12 @@ pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> 
         );
     }
     let index = Indexer { src: &src, count };
-    let elements = elements(&index, &raw.element, dims)?;
+    let elements = elements(&index, mesh_elements, &raw.element, dims)?;
     let lattice_elements = lattice.as_ref().is_some_and(|l| l.elements != LatticeElements::None);
     match (&raw.material, elements.is_empty() && !lattice_elements) {
         (None, false) => {
-            let span = raw.element.first().map_or(raw.simulation.span(), Spanned::span);
+            let first = raw.mesh.as_ref().map(Spanned::span).or_else(|| raw.element.first().map(Spanned::span));
+            let span = first.unwrap_or_else(|| raw.simulation.span());
             return src.err(span, "material", "missing: finite elements need a [material] section");
         }
         (Some(m), true) => {
@@ -63,8 +83,90 @@ pub fn parse(text: &str, default_name: &str) -> Result<Scenario, ScenarioError> 
         plot: raw.plot.as_ref().map(|p| plot(&index, p)).transpose()?.flatten(),
         material,
         elements,
+        mesh,
         ..sim
     })
+}
+
+/// The particles, elements and description of a `[mesh]`.
+type Mesh = (Vec<ParticleSpec>, Vec<Vec<usize>>, Option<MeshSpec>);
+
+/// `[mesh]`: reads the file and makes its nodes particles (a mass each, or the elements' with
+/// a density) and its elements.
+fn mesh(
+    src: &Source<'_>,
+    raw: &Spanned<RawMesh>,
+    dims: usize,
+    density: bool,
+    read: ReadFile<'_>,
+) -> Result<Mesh, ScenarioError> {
+    let m = raw.get_ref();
+    let name = m.file.get_ref();
+    let span = m.file.span();
+    let Some(format) = Format::of(name) else {
+        return src.err(
+            span,
+            "mesh.file",
+            format!("\"{name}\": expected a Gmsh .msh (4.1 ASCII) or a Wavefront .obj file"),
+        );
+    };
+    let text = read(name).or_else(|e| src.err(span.clone(), "mesh.file", format!("cannot read {e}")))?;
+    let file: MeshFile =
+        meshfile::read(&text, format, dims).or_else(|e| src.err(span, "mesh.file", format!("{name}: {e}")))?;
+    let velocity = match &m.velocity {
+        Some(v) => src.vector(v, "mesh.velocity", dims)?,
+        None => vec![0.0; dims],
+    };
+    let mass = match &m.mass {
+        Some(v) => Some(src.positive(v, "mesh.mass")?),
+        None if density => Some(0.0),
+        None => return src.err(raw.span(), "mesh.mass", "missing: the mesh's nodes need a mass (or material.density)"),
+    };
+    let mut pinned = vec![false; file.positions.len()];
+    if let Some(p) = &m.pinned {
+        for (k, &number) in p.get_ref().iter().enumerate() {
+            let node = u64::try_from(number).ok().and_then(|n| file.particle(n));
+            let Some(slot) = node.and_then(|n| pinned.get_mut(n)) else {
+                return src.err(
+                    p.span(),
+                    format!("mesh.pinned[{k}]"),
+                    format!("{number} is not a node of the mesh's elements (give the file's node numbers)"),
+                );
+            };
+            *slot = true;
+        }
+    }
+    if let Some(g) = &m.pinned_groups {
+        for (k, name) in g.get_ref().iter().enumerate() {
+            let Some(nodes) = file.group(name) else {
+                let names: Vec<&str> = file.groups.iter().map(|(n, _)| n.as_str()).collect();
+                let have = if names.is_empty() { "none".to_owned() } else { names.join(", ") };
+                return src.err(
+                    g.span(),
+                    format!("mesh.pinned_groups[{k}]"),
+                    format!("\"{name}\" is not a physical group of the mesh (it has: {have})"),
+                );
+            };
+            for &n in nodes {
+                if let Some(slot) = pinned.get_mut(n) {
+                    *slot = true;
+                }
+            }
+        }
+    }
+    let particles = file
+        .positions
+        .iter()
+        .zip(&pinned)
+        .map(|(x, &pin)| ParticleSpec {
+            position: x.clone(),
+            velocity: velocity.clone(),
+            mass: if pin { None } else { mass },
+            rest_position: None,
+        })
+        .collect();
+    let spec = MeshSpec { file: name.clone(), numbers: file.numbers, elements: file.elements.len() };
+    Ok((particles, file.elements, Some(spec)))
 }
 
 /// `[material]`.
@@ -98,13 +200,15 @@ fn material(src: &Source<'_>, raw: &Spanned<RawMaterial>, dims: usize) -> Result
     })
 }
 
-/// `[[element]]`.
+/// `[[element]]`, after the mesh's elements `first`.
 fn elements(
     index: &Indexer<'_, '_>,
+    first: Vec<Vec<usize>>,
     raw: &[Spanned<RawElement>],
     dims: usize,
 ) -> Result<Vec<Vec<usize>>, ScenarioError> {
-    let mut out = Vec::with_capacity(raw.len());
+    let mut out = first;
+    out.reserve(raw.len());
     for (i, e) in raw.iter().enumerate() {
         let nodes = &e.get_ref().nodes;
         if nodes.get_ref().len() != dims + 1 {
@@ -163,6 +267,7 @@ fn simulation(src: &Source<'_>, raw: &Spanned<RawSimulation>, default_name: &str
         plot: None,
         material: None,
         elements: Vec::new(),
+        mesh: None,
     })
 }
 

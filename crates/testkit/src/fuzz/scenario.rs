@@ -17,7 +17,7 @@ fn named(e: &ScenarioError) {
 /// USD file and kept frames: never a panic, every rejection a named error, every output
 /// finished (or refused for a value USD cannot hold).
 pub fn check_text(text: &str, overrides: &[String]) {
-    match scenario::parse_with_overrides(text, overrides, "fuzz") {
+    match scenario::parse_with_overrides(text, overrides, "fuzz", &scenario::no_files) {
         Err(e) => named(&e),
         Ok(mut s) => {
             let nodes = s.lattice.as_ref().map_or(0, |l| l.node_count());
