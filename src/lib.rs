@@ -130,7 +130,7 @@ pub use diagnostics::Diagnostics;
 pub use error::{AdvanceError, ConfigError, Error, Parameter, StepError};
 pub use force::{
     AnchorSpring, DampingProfile, Derivative, Drag, Element, Evaluate, FiniteElements, Force, Gravity, JacobianProduct,
-    Material, Model, Simplex, Spring, ZeroLengthSpring,
+    Material, Model, Simplex, Spring, StiffnessCache, ZeroLengthSpring,
 };
 pub use integrate::{
     BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, Rk4, Scheme,

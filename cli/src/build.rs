@@ -4,7 +4,7 @@
 use fixed::types::{I8F24, I16F16};
 use motes::{
     AnchorSpring, ConfigError, DampingProfile, Derivative, Drag, DynSystem, FiniteElements, Force, Gravity,
-    GridSprings, JacobianProduct, Material, Model, Particle, Scalar, Simplex, Spring, State, StepError,
+    GridSprings, JacobianProduct, Material, Model, Particle, Scalar, Simplex, Spring, State, StepError, StiffnessCache,
     ZeroLengthSpring,
 };
 
@@ -13,8 +13,10 @@ use crate::scenario::{ParticleSpec, ScalarKind, Scenario, ScenarioError};
 
 /// The force set of a general scenario: a spring list, anchor springs, gravity, drag and
 /// finite elements.
-pub type Forces<S, const D: usize> =
-    (Springs<S>, Vec<AnchorSpring<S, D>>, Gravity<S, D>, Drag<S>, FiniteElements<S, D, Vec<Simplex<S, D>>>);
+pub type Forces<S, const D: usize> = (Springs<S>, Vec<AnchorSpring<S, D>>, Gravity<S, D>, Drag<S>, Elements<S, D>);
+
+/// A scenario's finite elements, each with its [`StiffnessCache`] slot.
+pub type Elements<S, const D: usize> = FiniteElements<S, D, Vec<Simplex<S, D>>, Vec<StiffnessCache<S, D>>>;
 
 /// A scenario's spring list, in the library's compact [`ZeroLengthSpring`]s when every spring
 /// has zero rest length and no axial damping (the same values, bit for bit, in half the memory
@@ -266,10 +268,12 @@ fn finite_elements<S: Scalar, const D: usize>(
     scenario: &Scenario,
     specs: &[ParticleSpec],
     lattice: Option<&Lattice>,
-) -> Result<FiniteElements<S, D, Vec<Simplex<S, D>>>, ScenarioError> {
+) -> Result<Elements<S, D>, ScenarioError> {
     let empty = || Material::new(Model::Linear, S::ZERO, S::ZERO).map_err(|e| library("material", e));
     let Some(spec) = &scenario.material else {
-        return FiniteElements::new(empty()?, Vec::new()).map_err(|e| library("material", e));
+        return FiniteElements::new(empty()?, Vec::new())
+            .map(|f| f.with_cache(Vec::new()))
+            .map_err(|e| library("material", e));
     };
     let elements = simplices::<S, D>(scenario, specs, lattice)?;
     let value = |v: f64, field: &str| scalar::<S>(v, field);
@@ -282,7 +286,8 @@ fn finite_elements<S: Scalar, const D: usize>(
         material =
             material.with_threshold(value(t, "material.threshold")?).map_err(|e| library("material.threshold", e))?;
     }
-    FiniteElements::new(material, elements).map_err(|e| library("material", e))
+    let cache = vec![StiffnessCache::new(); elements.len()];
+    FiniteElements::new(material, elements).map(|f| f.with_cache(cache)).map_err(|e| library("material", e))
 }
 
 /// The name of particle `i`'s field `f` in errors: a lattice node, a mesh node or an explicit

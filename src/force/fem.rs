@@ -237,14 +237,38 @@ impl<S: Scalar> Material<S> {
     /// linear model's stays small enough to inline).
     #[inline(never)]
     fn nonlinear_differential<const D: usize>(&self, f: &Matrix<S, D>, df: &Matrix<S, D>) -> Option<Matrix<S, D>> {
+        self.differential_at(&self.linearisation(f)?, f, df)
+    }
+
+    /// What the stress differential of a nonlinear model needs at `F`: the closed form (a St.
+    /// Venant-Kirchhoff or neo-Hookean triangle whose exact derivative is definite,
+    /// [`Material::definite_in_2d`]) or the [`Frame`]. `None` for the linear model or on
+    /// overflow.
+    fn linearisation<const D: usize>(&self, f: &Matrix<S, D>) -> Option<Linearisation<S, D>> {
         match self.model {
-            Model::StVenantKirchhoff if self.definite_in_2d(f) == Some(true) => {
+            Model::StVenantKirchhoff | Model::NeoHookean if self.definite_in_2d(f) == Some(true) => {
+                Some(Linearisation::ClosedForm)
+            }
+            _ => self.frame(f).map(Linearisation::Frame),
+        }
+    }
+
+    /// The stress differential `dP(F; dF)` of a nonlinear model from its linearisation at `F`.
+    fn differential_at<const D: usize>(
+        &self,
+        linearisation: &Linearisation<S, D>,
+        f: &Matrix<S, D>,
+        df: &Matrix<S, D>,
+    ) -> Option<Matrix<S, D>> {
+        let k = match linearisation {
+            Linearisation::Frame(k) => k,
+            Linearisation::ClosedForm if self.model == Model::StVenantKirchhoff => {
                 // dP = dF S + F (2 mu dE + lambda tr(dE) I), dE = sym(F^T dF)
                 let s = self.linear_stress(&self.strain(f)?)?;
                 let de = matrix::symmetric_part(&matrix::mul(&matrix::transpose(f), df)?)?;
                 return matrix::add(&matrix::mul(df, &s)?, &matrix::mul(f, &self.linear_stress(&de)?)?);
             }
-            Model::NeoHookean if self.definite_in_2d(f) == Some(true) => {
+            Linearisation::ClosedForm => {
                 // dP = mu dF + (mu - lambda ln J) F^-T dF^T F^-T + lambda tr(F^-1 dF) F^-T
                 let (j, inv) = matrix::inverse(f)?;
                 let inv_t = matrix::transpose(&inv);
@@ -254,9 +278,7 @@ impl<S: Scalar> Material<S> {
                 let sum = matrix::add(&matrix::scale(self.mu, df)?, &matrix::scale(c, &turned)?)?;
                 return matrix::add(&sum, &matrix::scale(volumetric, &inv_t)?);
             }
-            _ => {}
-        }
-        let k = self.frame(f)?;
+        };
         let g = matrix::mul(&matrix::mul(&matrix::transpose(&k.u), df)?, &k.v)?;
         let mut dp = [[S::ZERO; D]; D];
         let diagonal: [S; D] = core::array::from_fn(|i| g.get(i).and_then(|r| r.get(i)).copied().unwrap_or(S::ZERO));
@@ -520,6 +542,7 @@ impl<S: Scalar, const D: usize> Principal<S, D> {
 }
 
 /// A nonlinear model's stiffness in the frame of its decomposition ([`Material::frame`]).
+#[derive(Clone, Copy, Debug)]
 struct Frame<S, const D: usize> {
     u: Matrix<S, D>,
     v: Matrix<S, D>,
@@ -532,11 +555,22 @@ struct Frame<S, const D: usize> {
 }
 
 /// The diagonal block `A` of a [`Frame`].
+#[derive(Clone, Copy, Debug)]
 enum Block<S, const D: usize> {
     /// `diag(d) + lambda a a^T` with every `d_i >= 0`.
     RankOne { d: [S; D], a: [S; D] },
     /// The positive semi-definite part of an indefinite one.
     Full(Matrix<S, D>),
+}
+
+/// What [`Material::differential_at`] needs at a deformation `F`
+/// ([`Material::linearisation`]).
+#[derive(Clone, Copy, Debug)]
+enum Linearisation<S, const D: usize> {
+    /// The exact derivative, in closed form.
+    ClosedForm,
+    /// The definite derivative in the frame of the signed decomposition.
+    Frame(Frame<S, D>),
 }
 
 /// One element: a triangle (`D = 2`, 3 nodes) or a tetrahedron (`D = 3`, 4 nodes), with its
@@ -730,10 +764,70 @@ impl<S: Scalar, const D: usize> Simplex<S, D> {
 /// assert_eq!(f[2], [0.0, 0.0]);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
+///
+/// # Caching the stiffness
+///
+/// The nonlinear models' `dP` needs a decomposition of `F` (an SVD, and in 3D a Jacobi
+/// eigen-solve) that dominates a Jacobian product; an implicit solve asks for many products
+/// at one state. [`FiniteElements::with_cache`] gives each element a [`StiffnessCache`] slot
+/// that keeps the decomposition of the last `F` it saw, reused while `F` is the same (compared
+/// bit for bit): the results are identical, with or without the cache.
 #[derive(Clone, Debug)]
-pub struct FiniteElements<S, const D: usize, L> {
+pub struct FiniteElements<S, const D: usize, L, C = [StiffnessCache<S, D>; 0]> {
     material: Material<S>,
     elements: L,
+    cache: C,
+}
+
+/// One element's slot for [`FiniteElements::with_cache`]: the decomposition of the stress
+/// derivative at the last deformation gradient `F` the element was linearised at, with that
+/// `F`. A new slot is empty. It holds about `2 D^2 + 2 D + 8` scalars.
+///
+/// # Examples
+///
+/// ```
+/// use motes::{FiniteElements, Material, Model, Simplex, StiffnessCache};
+/// let rest = [[0.0_f32, 0.0], [1.0, 0.0], [0.0, 1.0]];
+/// let tri = Simplex::new(&[0, 1, 2], &rest)?;
+/// let material = Material::new(Model::Corotated, 1.0, 4.0)?;
+/// let cache: [StiffnessCache<f32, 2>; 1] = Default::default();
+/// let fem = FiniteElements::new(material, [tri])?.with_cache(cache);
+/// assert_eq!(fem.elements().len(), 1);
+/// # Ok::<(), motes::ConfigError>(())
+/// ```
+pub struct StiffnessCache<S, const D: usize> {
+    slot: core::cell::Cell<Option<(Matrix<S, D>, Linearisation<S, D>)>>,
+}
+
+impl<S, const D: usize> Default for StiffnessCache<S, D> {
+    fn default() -> Self {
+        Self { slot: core::cell::Cell::new(None) }
+    }
+}
+
+impl<S: Scalar, const D: usize> Clone for StiffnessCache<S, D> {
+    fn clone(&self) -> Self {
+        Self { slot: core::cell::Cell::new(self.slot.get()) }
+    }
+}
+
+impl<S: Scalar, const D: usize> core::fmt::Debug for StiffnessCache<S, D> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("StiffnessCache").field("filled", &self.slot.get().is_some()).finish()
+    }
+}
+
+impl<S: Scalar, const D: usize> StiffnessCache<S, D> {
+    /// An empty slot.
+    #[must_use]
+    pub const fn new() -> Self {
+        Self { slot: core::cell::Cell::new(None) }
+    }
+}
+
+/// Whether two matrices have the same entries, bit for bit (`-0.0` is not `0.0`).
+fn same<S: Scalar, const D: usize>(a: &Matrix<S, D>, b: &Matrix<S, D>) -> bool {
+    a.iter().flatten().zip(b.iter().flatten()).all(|(x, y)| x.to_f64().to_bits() == y.to_f64().to_bits())
 }
 
 impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> FiniteElements<S, D, L> {
@@ -747,9 +841,21 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> FiniteElements<S, D, 
         if !(D == 2 || D == 3 || elements.as_ref().is_empty()) {
             return Err(ConfigError::InvalidElement { element: None });
         }
-        Ok(Self { material, elements })
+        Ok(Self { material, elements, cache: [] })
     }
 
+    /// These elements with a [`StiffnessCache`] slot per element, `cache[i]` for element `i`
+    /// (elements beyond the cache's length are computed without one). The forces and products
+    /// are identical; implicit solves of St. Venant-Kirchhoff, corotated and neo-Hookean
+    /// elements are several times faster. The cache makes the force `!Sync`.
+    pub fn with_cache<C: AsRef<[StiffnessCache<S, D>]>>(self, cache: C) -> FiniteElements<S, D, L, C> {
+        FiniteElements { material: self.material, elements: self.elements, cache }
+    }
+}
+
+impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>, C: AsRef<[StiffnessCache<S, D>]>>
+    FiniteElements<S, D, L, C>
+{
     /// The material.
     #[must_use]
     pub const fn material(&self) -> &Material<S> {
@@ -828,6 +934,35 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> FiniteElements<S, D, 
         Ok(f)
     }
 
+    /// Element `i`'s stress differential `dP(F; dF)`, through its cache slot when it has one.
+    #[inline(always)]
+    fn differential(&self, i: usize, f: &Matrix<S, D>, df: &Matrix<S, D>) -> Option<Matrix<S, D>> {
+        match self.cache.as_ref().get(i) {
+            Some(slot) if self.material.model != Model::Linear => self.cached_differential(slot, f, df),
+            _ => self.material.stress_differential(f, df),
+        }
+    }
+
+    /// [`FiniteElements::differential`] through a cache slot (out of line: the linear model's
+    /// path stays small).
+    #[inline(never)]
+    fn cached_differential(
+        &self,
+        slot: &StiffnessCache<S, D>,
+        f: &Matrix<S, D>,
+        df: &Matrix<S, D>,
+    ) -> Option<Matrix<S, D>> {
+        let linearisation = match slot.slot.get() {
+            Some((seen, l)) if same(&seen, f) => l,
+            _ => {
+                let l = self.material.linearisation(f)?;
+                slot.slot.set(Some((*f, l)));
+                l
+            }
+        };
+        self.material.differential_at(&linearisation, f, df)
+    }
+
     /// The element's stress for the force: `P(F)`, plus `gamma dP(F; Fdot)` with damping.
     fn force_stress(&self, i: usize, e: &Simplex<S, D>, state: &State<'_, S, D>) -> Result<Matrix<S, D>, StepError> {
         let err = overflow(e.node(0));
@@ -835,14 +970,16 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> FiniteElements<S, D, 
         let mut p = self.material.stress(&f).ok_or(err)?;
         if self.material.rayleigh != S::ZERO {
             let rate = e.gradient(state.velocity)?.ok_or(err)?;
-            let dp = self.material.stress_differential(&f, &rate).ok_or(err)?;
+            let dp = self.differential(i, &f, &rate).ok_or(err)?;
             p = matrix::add(&p, &matrix::scale(self.material.rayleigh, &dp).ok_or(err)?).ok_or(err)?;
         }
         Ok(p)
     }
 }
 
-impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> Force<S, D> for FiniteElements<S, D, L> {
+impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>, C: AsRef<[StiffnessCache<S, D>]>> Force<S, D>
+    for FiniteElements<S, D, L, C>
+{
     fn validate(&self, particles: usize) -> Result<(), ConfigError> {
         FiniteElements::validate(self, particles)
     }
@@ -873,7 +1010,7 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>> Force<S, D> for Finit
             let err = overflow(e.node(0));
             let f = self.deformation(i, e, state)?;
             let dw = e.gradient(w)?.ok_or(err)?;
-            let dp = self.material.stress_differential(&f, &dw).ok_or(err)?;
+            let dp = self.differential(i, &f, &dw).ok_or(err)?;
             e.scatter(&matrix::scale(scale, &dp).ok_or(err)?, out)?;
         }
         Ok(())

@@ -45,7 +45,7 @@ mod zero_length;
 
 pub use anchor::AnchorSpring;
 pub use drag::Drag;
-pub use fem::{FiniteElements, Material, Model, Simplex};
+pub use fem::{FiniteElements, Material, Model, Simplex, StiffnessCache};
 pub use gravity::Gravity;
 pub use spring::Spring;
 pub use zero_length::ZeroLengthSpring;

@@ -5,7 +5,7 @@ use crate::common::s;
 use fixed::types::{I8F24, I16F16};
 use motes::{
     BackwardEuler, ConfigError, DynSystem, FiniteElements, Force, JacobianProduct, Material, Model, Particle, Scalar,
-    Simplex, SolverSettings, State,
+    Simplex, SolverSettings, State, StiffnessCache,
 };
 
 /// The seed repository's triangle sheet: `n x n` cells of size `dx`, node `(i, j)` = id
@@ -629,5 +629,70 @@ fn stiff_membranes_step_far_beyond_the_explicit_limit() {
     for model in [Model::Linear, Model::Corotated] {
         check::<f64>(model);
         check::<f32>(model);
+    }
+}
+
+/// The stiffness cache changes no bit: backward-Euler steps of a jiggled, damped sheet and
+/// cube with and without [`StiffnessCache`] slots end at identical states, and Jacobian
+/// products at two states asked for in turn (so that every slot is refilled each time) equal
+/// the uncached ones; for every model in the floats and the fixed-point models in Q16.16.
+#[test]
+fn the_stiffness_cache_changes_no_bit() {
+    fn check<S: Scalar, const D: usize, const V: usize>(rest: &[[f64; D]], cells: &[[u32; V]], model: Model) {
+        let els = elements::<S, D, V>(rest, cells);
+        let material = Material::new(model, s::<S>(2.0), s::<S>(3.0)).unwrap().with_rayleigh(s::<S>(0.1)).unwrap();
+        let plain = FiniteElements::new(material, els.clone()).unwrap();
+        let cache = vec![StiffnessCache::<S, D>::new(); els.len()];
+        let cached = FiniteElements::new(material, els).unwrap().with_cache(cache);
+        let mut seed = 21;
+        let states: Vec<Vec<[S; D]>> =
+            (0..2).map(|_| jiggle(rest, 0.08, &mut seed).iter().map(|p| p.map(s::<S>)).collect()).collect();
+        let w: Vec<[S; D]> =
+            jiggle(&vec![[0.0; D]; rest.len()], 1.0, &mut seed).iter().map(|p| p.map(s::<S>)).collect();
+        let m = vec![S::ONE; rest.len()];
+        for x in states.iter().chain(&states).chain(states.iter().rev()) {
+            let state = State { position: x, velocity: &w, mass: &m };
+            let product = |fem: &dyn Force<S, D>| {
+                let mut out = vec![[S::ZERO; D]; x.len()];
+                fem.jacobian_product(&state, JacobianProduct { cx: S::ONE, cv: S::ONE, w: &w, out: &mut out }).unwrap();
+                let mut f = vec![[S::ZERO; D]; x.len()];
+                fem.accumulate(&state, &mut f).unwrap();
+                (out, f)
+            };
+            assert!(product(&plain) == product(&cached), "{} {model:?} {D}D", S::NAME);
+        }
+        let run = |fem: &dyn Force<S, D>| {
+            let particles: Vec<Particle<S, D>> =
+                states[0]
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| {
+                        if i == 0 {
+                            Particle::pinned(*p, [S::ZERO; D])
+                        } else {
+                            Particle::free(*p, [S::ZERO; D], S::ONE)
+                        }
+                    })
+                    .map(Result::unwrap)
+                    .collect();
+            let mut sys = DynSystem::new(&particles, fem).unwrap();
+            let mut solver = BackwardEuler::new(SolverSettings::default());
+            for _ in 0..5 {
+                sys.step(&mut solver, s::<S>(0.05)).unwrap();
+            }
+            sys.positions().to_vec()
+        };
+        assert!(run(&plain) == run(&cached), "{} {model:?} {D}D: the runs differ", S::NAME);
+    }
+    let (rest, tris) = sheet(3, 0.25);
+    let (cube_rest, tets) = cube();
+    for model in [Model::Linear, Model::StVenantKirchhoff, Model::Corotated, Model::NeoHookean] {
+        check::<f64, 2, 3>(&rest, &tris, model);
+        check::<f32, 2, 3>(&rest, &tris, model);
+        check::<f32, 3, 4>(&cube_rest, &tets, model);
+        if model != Model::NeoHookean {
+            check::<I16F16, 2, 3>(&rest, &tris, model);
+            check::<I16F16, 3, 4>(&cube_rest, &tets, model);
+        }
     }
 }
