@@ -934,6 +934,29 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>, C: AsRef<[StiffnessCa
         Ok(f)
     }
 
+    /// `c dP(F; dF)` for element `i`. In fixed point, where the stress differential of a large
+    /// `dF` overflows though the product with a small `c` would not (an implicit solver's
+    /// direction of order 1 through small elements, `c = -h^2`), `dF` is halved and `c`
+    /// doubled, up to 16 times, until both fit: exact up to the bits of `dF` so shifted out
+    /// (the product keeps `16 - k` fractional bits of `dF`'s largest entries after `k`
+    /// halvings, far more than the output's own resolution needs), and the same result as
+    /// before wherever no halving is needed.
+    fn scaled_differential(&self, i: usize, f: &Matrix<S, D>, mut df: Matrix<S, D>, mut c: S) -> Option<Matrix<S, D>> {
+        for _ in 0..=16 {
+            if let Some(p) = self.differential(i, f, &df).and_then(|dp| matrix::scale(c, &dp)) {
+                return Some(p);
+            }
+            if !S::IS_FIXED {
+                return None;
+            }
+            for x in df.iter_mut().flatten() {
+                *x = crate::vector::half(*x)?;
+            }
+            c = c.checked_add(c)?;
+        }
+        None
+    }
+
     /// Element `i`'s stress differential `dP(F; dF)`, through its cache slot when it has one.
     #[inline(always)]
     fn differential(&self, i: usize, f: &Matrix<S, D>, df: &Matrix<S, D>) -> Option<Matrix<S, D>> {
@@ -1010,8 +1033,7 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>, C: AsRef<[StiffnessCa
             let err = overflow(e.node(0));
             let f = self.deformation(i, e, state)?;
             let dw = e.gradient(w)?.ok_or(err)?;
-            let dp = self.differential(i, &f, &dw).ok_or(err)?;
-            e.scatter(&matrix::scale(scale, &dp).ok_or(err)?, out)?;
+            e.scatter(&self.scaled_differential(i, &f, dw, scale).ok_or(err)?, out)?;
         }
         Ok(())
     }

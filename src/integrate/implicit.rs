@@ -248,12 +248,21 @@ fn force_noise<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         return S::ZERO;
     }
     let eps = if S::IS_FIXED { Some(S::EPSILON) } else { speed_of(position).and_then(|x| S::EPSILON.checked_mul(x)) };
-    let noise = rows.iter().zip(inv_mass).try_fold(S::ZERO, |worst, (&b, &w)| {
-        // eps last: in fixed point eps h alone can round to zero
-        let n = h.checked_mul(b)?.checked_mul(w)?.checked_mul(eps?)?;
-        Some(if n > worst { n } else { worst })
-    });
-    noise.unwrap_or(S::ZERO)
+    let Some(eps) = eps else { return S::ZERO };
+    let mut worst = S::ZERO;
+    for (&b, &w) in rows.iter().zip(inv_mass) {
+        // eps last, as in fixed point eps h alone can round to zero; where h b / m overflows
+        // (stiff elements, light nodes), eps before the mass (then h b eps is at least half
+        // a unit, so it keeps its precision); a row whose floor is beyond the format is left out
+        let Some(hb) = h.checked_mul(b) else { continue };
+        let n = hb.checked_mul(w).and_then(|x| x.checked_mul(eps)).or_else(|| hb.checked_mul(eps)?.checked_mul(w));
+        if let Some(n) = n
+            && n > worst
+        {
+            worst = n;
+        }
+    }
+    worst
 }
 
 /// The Newton residual at the iterate `vn`: writes `xn = x + h vn`, `f = f(xn, vn)` and
