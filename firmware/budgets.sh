@@ -19,6 +19,12 @@ for b in "${boards[@]}"; do
     got[flash.$1.$sec]=$("$size" -A "$elf" | awk -v s=".$sec" '$1 == s {print $2}')
   done
   got[flash.$1.step-code]=$((16#$(nm -S -C "target/$2/release/step-size" | awk '$4 == "step_size::step" {print $2}')))
+  # the membrane's backward-Euler step: the program that builds and steps it less the one that
+  # only builds it (the step's code is spread over the solver, the SVD and the elements)
+  text() { "$size" -A "target/$2/release/$1" | awk '$1 == ".text" {print $2}'; }
+  got[flash.$1.membrane-step]=$(( $(text membrane-size "$2") - $(text membrane-build "$2") ))
+  qemu-system-arm -cpu "$5" -machine "$4" -nographic -semihosting-config enable=on,target=native \
+    -kernel "target/$2/release/membrane-size" || { echo "$1: membrane-size failed"; exit 1; }
   out=$(qemu-system-arm -cpu "$5" -machine "$4" -nographic -semihosting-config enable=on,target=native -kernel "$elf")
   grep -q "^result ok" <<<"$out" || { echo "$1: firmware failed"; echo "$out"; exit 1; }
   got[stack.$1.f32-step]=$(awk '$2 == "lattice-f32-forward-euler-step" {print $3}' <<<"$out")
