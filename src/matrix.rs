@@ -92,10 +92,13 @@ pub(crate) fn contract<S: Scalar, const D: usize>(a: &Matrix<S, D>, b: &Matrix<S
 /// `(a + a^T) / 2`.
 #[inline]
 pub(crate) fn symmetric_part<S: Scalar, const D: usize>(a: &Matrix<S, D>) -> Option<Matrix<S, D>> {
-    let sum = add(a, &transpose(a))?;
-    let mut out = sum;
-    for o in out.iter_mut().flatten() {
-        *o = crate::vector::half(*o)?;
+    // row by row, not through a flattening iterator (which the optimiser leaves as a loop
+    // through memory)
+    let mut out = [[S::ZERO; D]; D];
+    for (r, row) in out.iter_mut().enumerate() {
+        for (c, o) in row.iter_mut().enumerate() {
+            *o = crate::vector::half(at(a, r, c).checked_add(at(a, c, r))?)?;
+        }
     }
     Some(out)
 }

@@ -144,8 +144,10 @@ impl<S: Scalar> Material<S> {
         }
         let c = matrix::mul(&matrix::transpose(f), f)?;
         let mut e = matrix::add_diagonal(&c, minus_one)?;
-        for x in e.iter_mut().flatten() {
-            *x = crate::vector::half(*x)?;
+        for row in &mut e {
+            for x in row {
+                *x = crate::vector::half(*x)?;
+            }
         }
         Some(e)
     }
