@@ -133,14 +133,8 @@ impl Loaded {
 
 fn load(input: &Input) -> Result<Loaded, Failure> {
     let path = &input.scenario;
-    let cannot = |e: &dyn std::fmt::Display| Failure::usage(path, &format!("cannot read: {e}"));
-    let file = std::fs::File::open(path).map_err(|e| cannot(&e))?;
-    let mut bytes = Vec::new();
-    file.take(MAX_INPUT + 1).read_to_end(&mut bytes).map_err(|e| cannot(&e))?;
-    if bytes.len() as u64 > MAX_INPUT {
-        return Err(cannot(&format!("larger than {}, the limit for scenario files", Size(MAX_INPUT))));
-    }
-    let text = String::from_utf8(bytes).map_err(|e| cannot(&format!("not UTF-8 text ({e})")))?;
+    let text =
+        read_text(path, MAX_INPUT, "scenario").map_err(|e| Failure::usage(path, &format!("cannot read: {e}")))?;
     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scenario");
     let folder = path.parent().unwrap_or(Path::new("."));
     let read = |name: &str| read_mesh(&folder.join(name));
@@ -154,14 +148,19 @@ const MAX_MESH: u64 = 256 << 20;
 
 /// The text of a mesh file a scenario names, or why it cannot be read.
 fn read_mesh(path: &Path) -> Result<String, String> {
-    let cannot = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-    let file = std::fs::File::open(path).map_err(|e| cannot(&e))?;
+    read_text(path, MAX_MESH, "mesh").map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The UTF-8 text of the file at `path`, at most `limit` bytes (`kind` names the files the
+/// limit is for), or why it cannot be read.
+fn read_text(path: &Path, limit: u64, kind: &str) -> Result<String, String> {
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
     let mut bytes = Vec::new();
-    file.take(MAX_MESH + 1).read_to_end(&mut bytes).map_err(|e| cannot(&e))?;
-    if bytes.len() as u64 > MAX_MESH {
-        return Err(cannot(&format!("larger than {}, the limit for mesh files", Size(MAX_MESH))));
+    file.take(limit + 1).read_to_end(&mut bytes).map_err(|e| e.to_string())?;
+    if bytes.len() as u64 > limit {
+        return Err(format!("larger than {}, the limit for {kind} files", Size(limit)));
     }
-    String::from_utf8(bytes).map_err(|e| cannot(&format!("not UTF-8 text ({e})")))
+    String::from_utf8(bytes).map_err(|e| format!("not UTF-8 text ({e})"))
 }
 
 /// Refuses a scenario whose estimated needs are above the limits.

@@ -217,6 +217,13 @@ impl<'a> Lines<'a> {
         Self { inner: text.lines().enumerate() }
     }
 
+    /// The line `$End{name}` that closes section `name`.
+    fn end(&mut self, name: &str) -> Result<(), MeshFileError> {
+        let end = format!("$End{name}");
+        let (line, l) = self.next(&end)?;
+        if l == end { Ok(()) } else { err(line, format!("expected {end}, found \"{l}\"")) }
+    }
+
     /// The next line and its number; the end of the file is an error naming `what` was due.
     fn next(&mut self, what: &str) -> Result<(usize, &'a str), MeshFileError> {
         match self.inner.next() {
@@ -378,10 +385,7 @@ fn msh_names(text: &str, lines: &mut Lines<'_>) -> Result<Vec<(u64, i64, String)
         };
         out.push((dim, tag, name.to_owned()));
     }
-    let (line, l) = lines.next("$EndPhysicalNames")?;
-    if l != "$EndPhysicalNames" {
-        return err(line, format!("expected $EndPhysicalNames, found \"{l}\""));
-    }
+    lines.end("PhysicalNames")?;
     Ok(out)
 }
 
@@ -410,10 +414,7 @@ fn msh_entities(text: &str, lines: &mut Lines<'_>) -> Result<HashMap<(u64, i64),
             out.insert((dim, v[0] as i64), physical);
         }
     }
-    let (line, l) = lines.next("$EndEntities")?;
-    if l != "$EndEntities" {
-        return err(line, format!("expected $EndEntities, found \"{l}\""));
-    }
+    lines.end("Entities")?;
     Ok(out)
 }
 
@@ -451,10 +452,7 @@ fn msh_nodes(text: &str, lines: &mut Lines<'_>) -> Result<Vec<Node>, MeshFileErr
     if nodes.len() as u64 != header[1] {
         return err(line, format!("$Nodes says {} nodes, its blocks hold {}", header[1], nodes.len()));
     }
-    let (line, l) = lines.next("$EndNodes")?;
-    if l != "$EndNodes" {
-        return err(line, format!("expected $EndNodes, found \"{l}\""));
-    }
+    lines.end("Nodes")?;
     Ok(nodes)
 }
 
@@ -524,10 +522,7 @@ fn msh_elements(text: &str, lines: &mut Lines<'_>, dims: usize) -> Result<MshEle
     if total != header[1] {
         return err(line, format!("$Elements says {} elements, its blocks hold {total}", header[1]));
     }
-    let (line, l) = lines.next("$EndElements")?;
-    if l != "$EndElements" {
-        return err(line, format!("expected $EndElements, found \"{l}\""));
-    }
+    lines.end("Elements")?;
     Ok((out, by_block))
 }
 

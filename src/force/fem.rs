@@ -803,7 +803,7 @@ pub struct StiffnessCache<S, const D: usize> {
 
 impl<S, const D: usize> Default for StiffnessCache<S, D> {
     fn default() -> Self {
-        Self { slot: core::cell::Cell::new(None) }
+        Self::new()
     }
 }
 
@@ -819,7 +819,7 @@ impl<S: Scalar, const D: usize> core::fmt::Debug for StiffnessCache<S, D> {
     }
 }
 
-impl<S: Scalar, const D: usize> StiffnessCache<S, D> {
+impl<S, const D: usize> StiffnessCache<S, D> {
     /// An empty slot.
     #[must_use]
     pub const fn new() -> Self {
