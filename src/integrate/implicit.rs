@@ -9,18 +9,19 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// Iteration caps and tolerances of the implicit solve.
 ///
 /// A step of length `h` solves for the new velocity `v'` the nonlinear system
-/// `R(v') = M (v' - v) - h f(x + h v', v') = 0`. Each Newton iteration solves
-/// `(M - h df/dv - h^2 df/dx) dv = -R` by conjugate gradients (matrix-free, through
+/// `R(v') = h M^-1 f(x + h v', v') - (v' - v) = 0`, in velocity units. Each Newton iteration
+/// solves `(M - h df/dv - h^2 df/dx) dv = M R` by conjugate gradients (matrix-free, through
 /// [`Force::jacobian_product`]); pinned particles' rows are removed exactly (their velocity is
-/// not an unknown).
+/// not an unknown). The linear system is scaled by powers of two so that the largest mass and
+/// the right-hand side are of order 1: in fixed point light nodes and short steps keep their
+/// bits.
 ///
 /// Newton iterates to the scalar's resolution, not to a tolerance: stopping at a tolerance
 /// leaves every step short of its solution in the same direction (towards the old velocity),
 /// an error that adds up over steps and grows as `dt` shrinks. The step has converged when
-/// - the residual in velocity units is within its own rounding floor: every component
-///   `|R_i| <= eps` (fixed point: `h f` and `m (v' - v)` round to half a unit each) or
-///   `|R_i| <= eps (|h f_i| + |m_i (v'_i - v_i)|)` (floats), `eps` the scalar's resolution at
-///   1; or
+/// - the residual is within its own rounding floor: every component `|R_i| <= eps` (fixed
+///   point: `h f / m` rounds to a unit) or `|R_i| <= eps (|h f_i / m_i| + |v'_i - v_i|)`
+///   (floats), `eps` the scalar's resolution at 1; or
 /// - the last Newton correction was at most `4 eps` (times `max(1, max |v'_i|)` in floats);
 /// - or Newton stagnates (four iterations, halvings included, without reducing the residual,
 ///   or a correction halved down to one unit that does not; the floor is then the rounding of
@@ -109,8 +110,6 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 ) -> Result<u32, StepError> {
     let Frozen { velocity, mass, .. } = frozen;
     let none = StepError::Overflow { particle: None };
-    let h2 = h.checked_mul(h).ok_or(none)?;
-    let (cx, cv) = (S::ZERO.checked_sub(h2).ok_or(none)?, S::ZERO.checked_sub(h).ok_or(none)?);
     vn.copy_from_slice(velocity.get(..vn.len()).ok_or(none)?);
     let not_converged = StepError::NotConverged { iterations: settings.newton_iterations };
     // Residual at the last accepted iterate, and halvings of the current Newton step so far.
@@ -196,8 +195,20 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         let worst = worst.ok_or(not_converged)?;
         accepted = Some(worst);
         halvings = 0;
-        let taken =
-            conjugate_gradient(settings, State { position: xn, velocity: vn, mass }, forces, (cx, cv), [r, p, f, dv])?;
+        let state = State { position: &*xn, velocity: &*vn, mass };
+        let mut linear = || {
+            let (exponent, factor) = momentum(r, mass)?;
+            // the operator scaled as the right-hand side, 2^s (M - h df/dv - h^2 df/dx), with
+            // h 2^s formed first (exact) so that 2^s h^2 rounds once
+            let hs = h.checked_mul(factor).ok_or(none)?;
+            let cx = S::ZERO.checked_sub(hs.checked_mul(h).ok_or(none)?).ok_or(none)?;
+            let cv = S::ZERO.checked_sub(hs).ok_or(none)?;
+            let taken = conjugate_gradient(settings, state, forces, (cx, cv, factor), [r, p, f, dv])?;
+            rescale(dv, -exponent)?;
+            Ok(taken)
+        };
+        // a correction beyond the format is a Newton step that cannot be taken
+        let taken = linear().map_err(|e| if matches!(e, StepError::Overflow { .. }) { not_converged } else { e })?;
         // A correction of at most one unit of resolution (relative to the speed, in floats)
         // from a solve that took a step: the iterate after it cannot be improved in this
         // scalar, whatever its residual's rounding floor is.
@@ -265,11 +276,17 @@ fn force_noise<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     worst
 }
 
-/// The Newton residual at the iterate `vn`: writes `xn = x + h vn`, `f = f(xn, vn)` and
-/// `r = h f - M (vn - v)` (zero on pinned rows), and returns the largest residual in velocity
-/// units beyond the residual's own rounding floor, `max (|r_i| - floor_i) / m_i` (fixed point:
-/// `floor_i = eps`; floats: `eps (|h f_i| + |m_i (vn_i - v_i)|)`), with the scale the tolerance applies to: `max(1, max |vn_i|)` for
-/// floats (relative precision), 1 for fixed point (absolute resolution).
+/// The Newton residual at the iterate `vn` in velocity units: writes `xn = x + h vn`,
+/// `f = f(xn, vn)` and `r = h f / m - (vn - v)` (zero on pinned rows), and returns the largest
+/// residual component beyond its own rounding floor, `max |r_i| - floor_i` (fixed point:
+/// `floor_i = eps`, the rounding of `h f / m` (see [`impulse`]); floats:
+/// `eps (|h f_i / m_i| + |vn_i - v_i|)`), with the scale the tolerance applies to:
+/// `max(1, max |vn_i|)` for floats (relative precision), 1 for fixed point (absolute
+/// resolution).
+///
+/// Velocity units, not momentum (`h f - M (vn - v)`): in fixed point a light node's momentum
+/// has few bits (`m (vn - v)` rounds to `eps / m` in velocity), and a step stopped at that
+/// floor leaves an error per step that does not shrink with `h`.
 fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     frozen: Frozen<'_, S, D>,
     forces: &F,
@@ -289,28 +306,28 @@ fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         r.iter_mut().zip(f.iter()).zip(vn.iter().zip(velocity).zip(mass.iter().zip(inv_mass))).enumerate()
     {
         let e = overflow(i);
-        let (hf, mdv) = if m == S::ZERO {
-            ([S::ZERO; D], [S::ZERO; D])
-        } else {
-            (scale(h, *f).ok_or(e)?, scale(m, sub(*vn, *v).ok_or(e)?).ok_or(e)?)
-        };
-        *r = sub(hf, mdv).ok_or(e)?;
-        for ((rc, vc), (hf, mdv)) in r.iter().zip(vn).zip(hf.iter().zip(&mdv)) {
-            // |r| less its own rounding floor (fixed point: `h f` and `m (v' - v)` round to
-            // half a unit each; floats: to half a unit of their magnitudes), in velocity units
+        if m == S::ZERO {
+            *r = [S::ZERO; D];
+            continue;
+        }
+        let dv = sub(*vn, *v).ok_or(e)?;
+        for ((rc, vc), (&fc, &dvc)) in r.iter_mut().zip(vn).zip(f.iter().zip(&dv)) {
+            let kick = impulse(h, w, fc).ok_or(e)?;
+            *rc = kick.checked_sub(dvc).ok_or(e)?;
+            // |r| less its own rounding floor (fixed point: `h f / m` rounds to a unit; floats:
+            // to half a unit of the magnitudes)
             let floor = if S::IS_FIXED {
                 S::EPSILON
             } else {
                 S::EPSILON
-                    .checked_mul(hf.checked_abs().ok_or(e)?.checked_add(mdv.checked_abs().ok_or(e)?).ok_or(e)?)
+                    .checked_mul(kick.checked_abs().ok_or(e)?.checked_add(dvc.checked_abs().ok_or(e)?).ok_or(e)?)
                     .ok_or(e)?
             };
             finite &= rc.is_finite();
             let excess = rc.checked_abs().ok_or(e)?.checked_sub(floor).ok_or(e)?;
-            let res = if excess > S::ZERO { excess.checked_mul(w).ok_or(e)? } else { S::ZERO };
-            finite &= res.is_finite();
-            if res > worst {
-                worst = res;
+            finite &= excess.is_finite();
+            if excess > worst {
+                worst = excess;
             }
             let s = vc.checked_abs().ok_or(e)?;
             if !S::IS_FIXED && s > speed {
@@ -326,11 +343,48 @@ fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     Ok((worst, speed))
 }
 
-/// Solves `(M + cv df/dv + cx df/dx) dv = r` (`cx = -h^2`, `cv = -h`) by conjugate gradients,
-/// pinned rows held at zero. `r` is consumed as the CG residual, `ap` is scratch.
+/// `h w f` (`w` the inverse mass) with the smaller of `h` and `w` multiplied last: in fixed
+/// point the first product's rounding (half a unit) is then scaled by at most that factor, so
+/// the result is within `(1 + min(h, w)) eps / 2` of the exact product of the three. `None` when
+/// both orders overflow.
+fn impulse<S: Scalar>(h: S, w: S, f: S) -> Option<S> {
+    let (large, small) = if w > h { (w, h) } else { (h, w) };
+    f.checked_mul(large).and_then(|x| x.checked_mul(small)).or_else(|| f.checked_mul(small)?.checked_mul(large))
+}
+
+/// Turns the velocity-unit residual `r` into the right-hand side of the linear system scaled
+/// by powers of two, `2^s M r 2^e`, and returns `e` and `2^s`: `r` is first scaled to a largest
+/// component in `[1/2, 1)` (`2^e`) and the masses to a largest one in `[1/2, 1)` (`2^s`).
+/// Solving `2^s A dv = 2^s M r 2^e` gives `dv 2^e`; in fixed point the scaled masses and
+/// `2^s h^2` keep the bits that `m` and `h^2` themselves lose on light nodes and short steps
+/// (the soft modes' `A p` is nearly `M p`).
+fn momentum<S: Scalar, const D: usize>(r: &mut [[S; D]], mass: &[S]) -> Result<(i32, S), StepError> {
+    let none = StepError::Overflow { particle: None };
+    let exponent = normalise(r)?;
+    let heaviest = mass.iter().fold(S::ZERO, |a, &m| if m > a { m } else { a });
+    let (half, two) = (crate::vector::half(S::ONE).ok_or(none)?, S::ONE.checked_add(S::ONE).ok_or(none)?);
+    let (mut top, mut factor, mut k) = (heaviest, S::ONE, 0);
+    while top >= S::ONE && k < 126 {
+        let (Some(t), Some(f)) = (crate::vector::half(top), crate::vector::half(factor)) else { break };
+        (top, factor, k) = (t, f, k + 1);
+    }
+    while top < half && top > S::ZERO && k < 126 {
+        let (Some(t), Some(f)) = (top.checked_mul(two), factor.checked_mul(two)) else { break };
+        (top, factor, k) = (t, f, k + 1);
+    }
+    for (i, (r, &m)) in r.iter_mut().zip(mass).enumerate() {
+        *r = scale(m.checked_mul(factor).ok_or(overflow(i))?, *r).ok_or(overflow(i))?;
+    }
+    Ok((exponent, factor))
+}
+
+/// Solves `(s M + cv df/dv + cx df/dx) dv = r` (`s` = `factor`, a power of two; `cx = -s h^2`,
+/// `cv = -s h`) by conjugate gradients, pinned rows held at zero. `r` is consumed as the CG
+/// residual, `ap` is scratch.
 ///
 /// The right-hand side is first scaled by a power of two so that its largest component is in
-/// `[1/2, 1)`; then the iteration stops at the first of:
+/// `[1/2, 1)`; while it runs, a residual or direction grown to 2 halves the residual, direction
+/// and iterate together. The iteration stops at the first of:
 /// - the residual norm has fallen by `cg_tolerance` (`rr <= cg_tolerance^2 rr_0`);
 /// - the largest residual component is at most `4 eps` (`eps` the scalar's resolution at 1):
 ///   in fixed point each component is rounded to half a unit, so the residual cannot get
@@ -349,7 +403,7 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     settings: &SolverSettings<S>,
     state: State<'_, S, D>,
     forces: &F,
-    (cx, cv): (S, S),
+    operator: (S, S, S),
     [r, p, ap, dv]: [&mut [[S; D]]; 4],
 ) -> Result<u32, StepError> {
     let none = StepError::Overflow { particle: None };
@@ -359,7 +413,7 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     // [1/2, 1), solve, and scale back. Exact for floats (powers of two); in fixed point it keeps
     // the inner products (sums of squares) from underflowing to zero, and in floats from
     // overflowing.
-    let doublings = normalise(r)?;
+    let mut doublings = normalise(r)?;
     // (a zip, not `copy_from_slice`: that panics on a length mismatch the optimiser cannot
     // rule out here, and the panic-never link check in firmware/ would fail)
     for (p, r) in p.iter_mut().zip(r.iter()) {
@@ -368,16 +422,30 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let eps = S::EPSILON;
     let floor = scaled(eps, 4).ok_or(none)?;
     let noise = scaled(eps, 64).ok_or(none)?;
+    let two = S::ONE.checked_add(S::ONE).ok_or(none)?;
+    let half = |x: S| crate::vector::half(x).unwrap_or(x);
     let mut rr = dot_all(r, r)?;
-    let stop = rr.checked_mul(settings.cg_tolerance.checked_mul(settings.cg_tolerance).ok_or(none)?).ok_or(none)?;
+    let mut stop = rr.checked_mul(settings.cg_tolerance.checked_mul(settings.cg_tolerance).ok_or(none)?).ok_or(none)?;
     let mut best = rr;
     for _ in 0..settings.cg_iterations {
+        // The residual norm of CG is not monotone: when the residual or the direction has grown
+        // to 2, halve the residual, direction and iterate together (CG is linear) so that the
+        // next products and inner products keep their headroom.
+        while doublings > -126 && (largest(r).is_none_or(|l| l >= two) || largest(p).is_none_or(|l| l >= two)) {
+            for (r, (p, dv)) in r.iter_mut().zip(p.iter_mut().zip(dv.iter_mut())) {
+                for (r, (p, dv)) in r.iter_mut().zip(p.iter_mut().zip(dv.iter_mut())) {
+                    (*r, *p, *dv) = (half(*r), half(*p), half(*dv));
+                }
+            }
+            (rr, best, stop) = (half(half(rr)), half(half(best)), half(half(stop)));
+            doublings -= 1;
+        }
         let top = largest(r);
         if rr <= stop || rr == S::ZERO || top.is_none_or(|l| l <= floor) {
             break;
         }
         let Some((alpha, next)) =
-            cg_trial(state, forces, (cx, cv), rr, Trial { residual: r, direction: p, product: ap, iterate: dv })
+            cg_trial(state, forces, operator, rr, Trial { residual: r, direction: p, product: ap, iterate: dv })
         else {
             break;
         };
@@ -423,18 +491,19 @@ struct Trial<'a, S, const D: usize> {
     iterate: &'a [[S; D]],
 }
 
-/// One CG iteration computed without being taken: `ap = A p`, the step `alpha = rr / p.Ap`
-/// (`rr = r.r`) and the next residual's `r.r`, or `None` when an operation overflows or `p.Ap <= 0`.
+/// One CG iteration computed without being taken: `ap = A p` (`A = s M + cv df/dv + cx df/dx`
+/// for `(cx, cv, s)`), the step `alpha = rr / p.Ap` (`rr = r.r`) and the next residual's `r.r`,
+/// or `None` when an operation overflows or `p.Ap <= 0`.
 fn cg_trial<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     state: State<'_, S, D>,
     forces: &F,
-    (cx, cv): (S, S),
+    (cx, cv, factor): (S, S, S),
     rr: S,
     trial: Trial<'_, S, D>,
 ) -> Option<(S, S)> {
     let Trial { residual: r, direction: p, product: ap, iterate: dv } = trial;
     for (ap, (p, &m)) in ap.iter_mut().zip(p.iter().zip(state.mass)) {
-        *ap = scale(m, *p)?;
+        *ap = scale(m.checked_mul(factor)?, *p)?;
     }
     forces.jacobian_product(&state, JacobianProduct { cx, cv, w: p, out: ap }).ok()?;
     for (ap, &m) in ap.iter_mut().zip(state.mass) {

@@ -696,3 +696,61 @@ fn the_stiffness_cache_changes_no_bit() {
         }
     }
 }
+
+/// A light clamped membrane sagging under gravity with backward Euler, in `S` and in f64, for
+/// `T = 1/2` at `dt = 2^-e`: the largest position difference over the run. Corotated, mu 100,
+/// lambda 200, Rayleigh 0.02, density 10 on a 6 x 6 sheet of 1/20 cells (node masses 4e-3 to
+/// 2.5e-2, so that `h^2 k / m` reaches about 30 at `dt = 2^-6`), left column pinned.
+fn light_membrane_deviation<S: Scalar>(e: i32) -> f64 {
+    fn run<T: Scalar>(e: i32) -> Vec<Vec<[f64; 2]>> {
+        let (rest, tris) = sheet(6, 0.05);
+        let material = Material::new(Model::Corotated, s::<T>(100.0), s::<T>(200.0)).unwrap().with_rayleigh(s(0.02));
+        let fem = FiniteElements::new(material.unwrap(), elements::<T, 2, 3>(&rest, &tris)).unwrap();
+        let mut masses = vec![0.0; rest.len()];
+        FiniteElements::new(Material::new(Model::Corotated, 1.0, 1.0).unwrap(), elements::<f64, 2, 3>(&rest, &tris))
+            .unwrap()
+            .lumped_masses(10.0, &mut masses)
+            .unwrap();
+        let particles: Vec<Particle<T, 2>> = rest
+            .iter()
+            .zip(&masses)
+            .map(|(p, &m)| {
+                let p = p.map(s::<T>);
+                if p[0] == T::ZERO { Particle::pinned(p, [T::ZERO; 2]) } else { Particle::free(p, [T::ZERO; 2], s(m)) }
+                    .unwrap()
+            })
+            .collect();
+        let gravity = motes::Gravity::new([T::ZERO, s(-9.81)]).unwrap();
+        let mut sys = DynSystem::new(&particles, (fem, gravity)).unwrap();
+        let mut solver = BackwardEuler::new(SolverSettings::default());
+        let mut frames = Vec::new();
+        for n in 0..1 << (e - 1) {
+            sys.step(&mut solver, s(2f64.powi(-e)))
+                .unwrap_or_else(|err| panic!("{} dt 2^-{e}: step {n}: {err}", T::NAME));
+            frames.push(sys.positions().iter().map(|p| p.map(|c| c.to_f64())).collect());
+        }
+        frames
+    }
+    let (wide, narrow) = (run::<f64>(e), run::<S>(e));
+    let pairs = wide.iter().zip(&narrow).flat_map(|(a, b)| a.iter().zip(b));
+    pairs.flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max)
+}
+
+/// Fixed point keeps to f64 on a light membrane whatever `dt`: no bias that grows as `dt`
+/// shrinks. Measured: Q16.16 4e-5 to 7e-5 (3 to 4 units of 2^-16) at every `dt`, f32 4e-8 to
+/// 8e-8. The bounds, 16 units of each format's resolution at the sheet's size (2^-12 in
+/// Q16.16, 1e-6 in f32), leave 4 times that for each step's rounding of the
+/// positions (half a unit) and of the forces (a few units per node times `h / m`) carried by
+/// the slowly damped sag. (A Newton residual in momentum units, whose `m (v' - v)` rounds to
+/// `eps / m` in velocity, gave Q16.16 3.7e-5 at 2^-6, 6.7e-4 at 2^-7 and 1.2e-2 at 2^-8.)
+/// Q8.24 cannot hold `lambda = 200`.
+#[test]
+fn light_membranes_keep_to_f64_at_every_dt() {
+    for e in 6..=9 {
+        let q = light_membrane_deviation::<I16F16>(e);
+        let f = light_membrane_deviation::<f32>(e);
+        println!("dt 2^-{e}: Q16.16 {q:.3e}, f32 {f:.3e}");
+        assert!(q < 2f64.powi(-12), "Q16.16 dt 2^-{e}: {q:.3e} from f64");
+        assert!(f < 1e-6, "f32 dt 2^-{e}: {f:.3e} from f64");
+    }
+}
