@@ -9,18 +9,19 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// Iteration caps and tolerances of the implicit solve.
 ///
 /// A step of length `h` solves for the new velocity `v'` the nonlinear system
-/// `R(v') = h M^-1 f(x + h v', v') - (v' - v) = 0`, in velocity units. Each Newton iteration
-/// solves `(M - h df/dv - h^2 df/dx) dv = M R` by conjugate gradients (matrix-free, through
+/// `R(v') = h M^-1 f(x + h v', v') - (v' - v) = 0`. Each Newton iteration solves
+/// `(M - h df/dv - h^2 df/dx) dv = M R` by conjugate gradients (matrix-free, through
 /// [`Force::jacobian_product`]); pinned particles' rows are removed exactly (their velocity is
-/// not an unknown). The linear system is scaled by powers of two so that the largest mass and
-/// the right-hand side are of order 1: in fixed point light nodes and short steps keep their
-/// bits.
+/// not an unknown). In fixed point the residual is formed in velocity units and the linear
+/// system is scaled by powers of two so that the largest mass and the right-hand side are of
+/// order 1: light nodes and short steps keep their bits (floats form `M R` directly: their
+/// relative rounding loses nothing there).
 ///
 /// Newton iterates to the scalar's resolution, not to a tolerance: stopping at a tolerance
 /// leaves every step short of its solution in the same direction (towards the old velocity),
 /// an error that adds up over steps and grows as `dt` shrinks. The step has converged when
 /// - the residual is within its own rounding floor: every component `|R_i| <= eps` (fixed
-///   point: `h f / m` rounds to a unit) or `|R_i| <= eps (|h f_i / m_i| + |v'_i - v_i|)`
+///   point: `h f / m` rounds to a unit) or `|m_i R_i| <= eps (|h f_i| + |m_i (v'_i - v_i)|)`
 ///   (floats), `eps` the scalar's resolution at 1; or
 /// - the last Newton correction was at most `4 eps` (times `max(1, max |v'_i|)` in floats);
 /// - or Newton stagnates (four iterations, halvings included, without reducing the residual,
@@ -197,7 +198,8 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         halvings = 0;
         let state = State { position: &*xn, velocity: &*vn, mass };
         let mut linear = || {
-            let (exponent, factor) = momentum(r, mass)?;
+            // fixed point: the velocity-unit residual to scaled momentum; floats: momentum
+            let (exponent, factor) = if S::IS_FIXED { momentum(r, mass)? } else { (0, S::ONE) };
             // the operator scaled as the right-hand side, 2^s (M - h df/dv - h^2 df/dx), with
             // h 2^s formed first (exact) so that 2^s h^2 rounds once
             let hs = h.checked_mul(factor).ok_or(none)?;
@@ -276,17 +278,18 @@ fn force_noise<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     worst
 }
 
-/// The Newton residual at the iterate `vn` in velocity units: writes `xn = x + h vn`,
-/// `f = f(xn, vn)` and `r = h f / m - (vn - v)` (zero on pinned rows), and returns the largest
-/// residual component beyond its own rounding floor, `max |r_i| - floor_i` (fixed point:
-/// `floor_i = eps`, the rounding of `h f / m` (see [`impulse`]); floats:
-/// `eps (|h f_i / m_i| + |vn_i - v_i|)`), with the scale the tolerance applies to:
-/// `max(1, max |vn_i|)` for floats (relative precision), 1 for fixed point (absolute
-/// resolution).
+/// The Newton residual at the iterate `vn`: writes `xn = x + h vn`, `f = f(xn, vn)` and the
+/// residual `r` (zero on pinned rows), and returns the largest residual in velocity units
+/// beyond its own rounding floor, with the scale the tolerance applies to: `max(1, max |vn_i|)`
+/// for floats (relative precision), 1 for fixed point (absolute resolution).
 ///
-/// Velocity units, not momentum (`h f - M (vn - v)`): in fixed point a light node's momentum
-/// has few bits (`m (vn - v)` rounds to `eps / m` in velocity), and a step stopped at that
-/// floor leaves an error per step that does not shrink with `h`.
+/// - Fixed point: `r = h f / m - (vn - v)` in velocity units, returning `max |r_i| - eps`
+///   (`h f / m` rounds to a unit, see [`impulse`]). Not momentum: a light node's
+///   `m (vn - v)` rounds to `eps / m` in velocity, and a step stopped at that floor leaves an
+///   error per step that does not shrink with `h`.
+/// - Floats: `r = h f - M (vn - v)` in momentum units (relative rounding loses nothing on light
+///   nodes), returning `max (|r_i| - floor_i) / m_i` with
+///   `floor_i = eps (|h f_i| + |m_i (vn_i - v_i)|)`.
 fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     frozen: Frozen<'_, S, D>,
     forces: &F,
@@ -312,22 +315,21 @@ fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         }
         let dv = sub(*vn, *v).ok_or(e)?;
         for ((rc, vc), (&fc, &dvc)) in r.iter_mut().zip(vn).zip(f.iter().zip(&dv)) {
-            let kick = impulse(h, w, fc).ok_or(e)?;
-            *rc = kick.checked_sub(dvc).ok_or(e)?;
-            // |r| less its own rounding floor (fixed point: `h f / m` rounds to a unit; floats:
-            // to half a unit of the magnitudes)
-            let floor = if S::IS_FIXED {
-                S::EPSILON
+            let res = if S::IS_FIXED {
+                *rc = impulse(h, w, fc).ok_or(e)?.checked_sub(dvc).ok_or(e)?;
+                rc.checked_abs().ok_or(e)?.checked_sub(S::EPSILON).ok_or(e)?
             } else {
-                S::EPSILON
-                    .checked_mul(kick.checked_abs().ok_or(e)?.checked_add(dvc.checked_abs().ok_or(e)?).ok_or(e)?)
-                    .ok_or(e)?
+                let (hf, mdv) = (h.checked_mul(fc).ok_or(e)?, m.checked_mul(dvc).ok_or(e)?);
+                *rc = hf.checked_sub(mdv).ok_or(e)?;
+                // |r| less its rounding floor (half a unit of each magnitude), in velocity units
+                let floor = hf.checked_abs().ok_or(e)?.checked_add(mdv.checked_abs().ok_or(e)?).ok_or(e)?;
+                let excess =
+                    rc.checked_abs().ok_or(e)?.checked_sub(S::EPSILON.checked_mul(floor).ok_or(e)?).ok_or(e)?;
+                if excess > S::ZERO { excess.checked_mul(w).ok_or(e)? } else { S::ZERO }
             };
-            finite &= rc.is_finite();
-            let excess = rc.checked_abs().ok_or(e)?.checked_sub(floor).ok_or(e)?;
-            finite &= excess.is_finite();
-            if excess > worst {
-                worst = excess;
+            finite &= rc.is_finite() && res.is_finite();
+            if res > worst {
+                worst = res;
             }
             let s = vc.checked_abs().ok_or(e)?;
             if !S::IS_FIXED && s > speed {
@@ -383,8 +385,8 @@ fn momentum<S: Scalar, const D: usize>(r: &mut [[S; D]], mass: &[S]) -> Result<(
 /// residual, `ap` is scratch.
 ///
 /// The right-hand side is first scaled by a power of two so that its largest component is in
-/// `[1/2, 1)`; while it runs, a residual or direction grown to 2 halves the residual, direction
-/// and iterate together. The iteration stops at the first of:
+/// `[1/2, 1)`; in fixed point, while it runs, a residual or direction grown to 2 halves the
+/// residual, direction and iterate together. The iteration stops at the first of:
 /// - the residual norm has fallen by `cg_tolerance` (`rr <= cg_tolerance^2 rr_0`);
 /// - the largest residual component is at most `4 eps` (`eps` the scalar's resolution at 1):
 ///   in fixed point each component is rounded to half a unit, so the residual cannot get
@@ -428,10 +430,13 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let mut stop = rr.checked_mul(settings.cg_tolerance.checked_mul(settings.cg_tolerance).ok_or(none)?).ok_or(none)?;
     let mut best = rr;
     for _ in 0..settings.cg_iterations {
-        // The residual norm of CG is not monotone: when the residual or the direction has grown
-        // to 2, halve the residual, direction and iterate together (CG is linear) so that the
-        // next products and inner products keep their headroom.
-        while doublings > -126 && (largest(r).is_none_or(|l| l >= two) || largest(p).is_none_or(|l| l >= two)) {
+        // The residual norm of CG is not monotone: in fixed point, when the residual or the
+        // direction has grown to 2, halve the residual, direction and iterate together (CG is
+        // linear) so that the next products and inner products keep their headroom.
+        while S::IS_FIXED
+            && doublings > -126
+            && (largest(r).is_none_or(|l| l >= two) || largest(p).is_none_or(|l| l >= two))
+        {
             for (r, (p, dv)) in r.iter_mut().zip(p.iter_mut().zip(dv.iter_mut())) {
                 for (r, (p, dv)) in r.iter_mut().zip(p.iter_mut().zip(dv.iter_mut())) {
                     (*r, *p, *dv) = (half(*r), half(*p), half(*dv));
