@@ -168,6 +168,7 @@ impl<S: Scalar, const D: usize> Task<S, D> for Stepper<'_, '_, S, D> {
     type Output = Result<Outcome, RunError>;
     fn run<I: Integrator<S, D>, W: Integrator<f64, D> + Default>(mut self, integrator: I) -> Self::Output {
         (self.control.events)(Event::Building);
+        self.warn_inexact_dt();
         // Only the Euler schemes, whose steps the lattice's kernel fuses with its force, and
         // only in 2D and 3D (a lattice has two axes): every step loop compiled for a second
         // force type costs build time.
@@ -190,6 +191,23 @@ impl<S: Scalar, const D: usize> Task<S, D> for Stepper<'_, '_, S, D> {
 pub const KERNEL_LATTICE: &str = "lattice (GridSprings: the 4-neighbour stencil, fused with Euler steps)";
 
 impl<S: Scalar, const D: usize> Stepper<'_, '_, S, D> {
+    /// Warns when `simulation.dt` is not exact in the scalar by more than 1e-6 relative (Q16.16
+    /// holds 0.01 as 0.0099945): every step is then that much shorter or longer, and the
+    /// simulated time drifts from the frames' nominal times by as much.
+    fn warn_inexact_dt(&mut self) {
+        let (asked, got) = (self.scenario.dt, self.dt.to_f64());
+        let relative = ((got - asked) / asked).abs();
+        if relative > 1e-6 {
+            let exponent = asked.log2().round();
+            (self.control.events)(Event::Warning(format!(
+                "simulation.dt = {asked} is {got} in {} ({relative:.1e} relative): the run's time drifts by as \
+                 much; a power of two such as 2^{exponent} = {} is exact",
+                S::NAME,
+                exponent.exp2()
+            )));
+        }
+    }
+
     /// Warns when `dt` is at or above the scheme's stability limit: the exact one for small
     /// systems, otherwise the advisor's conservative bound.
     fn warn_unstable<F: Force<S, D>, I: Integrator<S, D>, W: Integrator<f64, D> + Default>(

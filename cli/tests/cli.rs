@@ -708,6 +708,35 @@ fn unstable_runs_are_warned_about_and_fail_when_unrepresentable() {
         .stdout(predicate::str::contains("warning: simulation.dt = 0.5 is at or above its exact limit"));
 }
 
+/// A `dt` the scalar cannot hold is warned about with the value it becomes; one it holds (or
+/// holds to 1e-6) is not.
+#[test]
+fn inexact_time_steps_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "osc.toml", OSC);
+    motes().arg("run").arg(&path).args(["--no-output", "--set", "simulation.scalar=q16.16"]).assert().success().stderr(
+        predicate::str::contains(
+            "warning: simulation.dt = 0.01 is 0.0099945068359375 in q16.16 (5.5e-4 relative): the run's time drifts \
+             by as much; a power of two such as 2^-7 = 0.0078125 is exact",
+        ),
+    );
+    for (scalar, dt) in [("f32", "0.01"), ("q16.16", "0.0078125")] {
+        motes()
+            .arg("run")
+            .arg(&path)
+            .args([
+                "--no-output",
+                "--set",
+                &format!("simulation.scalar={scalar}"),
+                "--set",
+                &format!("simulation.dt={dt}"),
+            ])
+            .assert()
+            .success()
+            .stderr(predicate::str::contains("warning").not());
+    }
+}
+
 /// Reports into a closed pipe end quietly with success.
 #[test]
 fn a_closed_pipe_ends_quietly() {
