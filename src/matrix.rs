@@ -314,15 +314,18 @@ pub(crate) fn symmetric_eigen<S: Scalar, const D: usize>(a: &Matrix<S, D>) -> Op
 /// `U` and `V` rotations (determinant +1), `s[0] >= s[1] >= |s[D - 1]|`, and a reflection
 /// (`det F < 0`) in the sign of `s[D - 1]`.
 ///
-/// Cyclic Jacobi rotations diagonalise `F^T F` (one sweep in 2D, six in 3D: a fixed count,
-/// the same in every scalar); its eigenvectors, sorted by eigenvalue, are orthonormalised
-/// into `V` (Gram-Schmidt, the last column completing a rotation), and the columns of `F V`
-/// likewise into `U`; `s_k = u_k . (F v_k)`. Normalising each frame after the rotations
-/// keeps `U` and `V` orthonormal to the format's rounding (rounded rotations alone drift:
-/// 18 of them put Q16.16 singular values 5e-4 off), and lengths are measured by
-/// [`hypot`], scaled, so that fixed-point squares keep their precision. `None` on overflow
-/// or for another size.
+/// In 2D a closed form ([`signed_svd_2d`]). In 3D cyclic Jacobi rotations diagonalise
+/// `F^T F` (six sweeps: a fixed count, the same in every scalar); its eigenvectors, sorted by
+/// eigenvalue, are orthonormalised into `V` (Gram-Schmidt, the last column completing a
+/// rotation), and the columns of `F V` likewise into `U`; `s_k = u_k . (F v_k)`. Normalising
+/// each frame after the rotations keeps `U` and `V` orthonormal to the format's rounding
+/// (rounded rotations alone drift: 18 of them put Q16.16 singular values 5e-4 off), and
+/// lengths are measured by [`hypot`], scaled, so that fixed-point squares keep their
+/// precision. `None` on overflow or for another size.
 pub(crate) fn signed_svd<S: Scalar, const D: usize>(f: &Matrix<S, D>) -> Option<(Matrix<S, D>, [S; D], Matrix<S, D>)> {
+    if D == 2 {
+        return signed_svd_2d(f);
+    }
     let (a, v) = symmetric_eigen(&mul(&transpose(f), f)?)?;
     // The eigenvalues' order, largest first.
     let mut order = [0, 1, 2];
@@ -351,6 +354,71 @@ pub(crate) fn signed_svd<S: Scalar, const D: usize>(f: &Matrix<S, D>) -> Option<
     let u = transpose(&u_columns);
     let v = transpose(&v_columns);
     Some((u, s, v))
+}
+
+/// [`signed_svd`] of a 2 x 2 matrix in closed form, without iterations or trigonometry.
+///
+/// `F = [[a, b], [c, d]]` is the sum of a conformal part `[[e, -h], [h, e]]` (a rotation by
+/// the angle `alpha` of `(e, h) = (a + d, c - b) / 2`, scaled by `q = |(e, h)|`) and an
+/// anti-conformal one `[[g, k], [k, -g]]` (a reflection; `beta` the angle of `(g, k) =
+/// (a - d, c + b) / 2`, `r = |(g, k)|`). Then `F = R(phi) diag(q + r, q - r) R(theta)` with
+/// `phi = (alpha + beta) / 2`, `theta = (alpha - beta) / 2` and `R` the rotation matrix:
+/// `U = R(phi)`, `V = R(-theta)`, and `s = (q + r, q - r)` is signed as `det F = q^2 - r^2`.
+/// The angles are kept as unit vectors: `R(phi)` from the half angle of the unit vector of
+/// `alpha + beta` (a product of unit complex numbers), and `R(theta) = R(alpha) R(-phi)`
+/// (normalised), so that `phi + theta = alpha` holds to rounding whichever branch the half
+/// angle takes. A zero part takes the angle 0. `None` on overflow.
+#[inline(never)]
+fn signed_svd_2d<S: Scalar, const D: usize>(f: &Matrix<S, D>) -> Option<(Matrix<S, D>, [S; D], Matrix<S, D>)> {
+    let (a, b, c, d) = (at(f, 0, 0), at(f, 0, 1), at(f, 1, 0), at(f, 1, 1));
+    // twice the parts, so that fixed point rounds no halving before the lengths
+    let (e, h) = (a.checked_add(d)?, c.checked_sub(b)?);
+    let (g, k) = (a.checked_sub(d)?, c.checked_add(b)?);
+    let (q, r) = (hypot(e, h)?, hypot(g, k)?);
+    let alpha = direction(e, h, q)?;
+    let beta = direction(g, k, r)?;
+    let (cp, sp) = half_angle(turn(alpha, beta)?)?;
+    let (ct, st) = turn(alpha, (cp, sp.checked_neg()?))?;
+    // the product of two rounded unit vectors, normalised again
+    let (ct, st) = direction(ct, st, hypot(ct, st)?)?;
+    let s0 = crate::vector::half(q.checked_add(r)?)?;
+    let s1 = crate::vector::half(q.checked_sub(r)?)?;
+    let rotation = |cos: S, sin: S| -> Option<Matrix<S, D>> {
+        let entries = [[cos, sin.checked_neg()?], [sin, cos]];
+        Some(core::array::from_fn(|i| {
+            core::array::from_fn(|j| entries.get(i).and_then(|row| row.get(j)).copied().unwrap_or(S::ZERO))
+        }))
+    };
+    let singular = core::array::from_fn(|i| [s0, s1].get(i).copied().unwrap_or(S::ZERO));
+    Some((rotation(cp, sp)?, singular, rotation(ct, st.checked_neg()?)?))
+}
+
+/// `(x, y) / length`, the unit vector along `(x, y)` (`length` its length), or `(1, 0)` for
+/// the zero vector.
+fn direction<S: Scalar>(x: S, y: S, length: S) -> Option<(S, S)> {
+    if length == S::ZERO {
+        return Some((S::ONE, S::ZERO));
+    }
+    Some((x.checked_div(length)?, y.checked_div(length)?))
+}
+
+/// The product of the complex numbers `(a0, a1)` and `(b0, b1)`: for unit vectors, the one
+/// at the sum of their angles.
+fn turn<S: Scalar>((a0, a1): (S, S), (b0, b1): (S, S)) -> Option<(S, S)> {
+    Some((a0.checked_mul(b0)?.checked_sub(a1.checked_mul(b1)?)?, a0.checked_mul(b1)?.checked_add(a1.checked_mul(b0)?)?))
+}
+
+/// The unit vector at half the angle of the unit vector `(c, s)` (the half angle in
+/// `(-pi/2, pi/2]`): along `(1 + c, s)`, or, when `c < 0`, along the same direction written
+/// `(|s|, +-(1 - c))`, which does not cancel.
+fn half_angle<S: Scalar>((c, s): (S, S)) -> Option<(S, S)> {
+    let (x, y) = if c >= S::ZERO {
+        (S::ONE.checked_add(c)?, s)
+    } else {
+        let t = S::ONE.checked_sub(c)?;
+        (s.checked_abs()?, if s < S::ZERO { t.checked_neg()? } else { t })
+    };
+    direction(x, y, hypot(x, y)?)
 }
 
 #[cfg(test)]
@@ -436,16 +504,17 @@ mod tests {
                 |f: f64, i: usize, j: usize| if case % 4 == 0 { 0.05 * f + if i == j { 1.0 } else { 0.0 } } else { f };
             let f2 = core::array::from_fn(|i| core::array::from_fn(|j| near(f2[i][j], i, j)));
             let f3 = core::array::from_fn(|i| core::array::from_fn(|j| near(f3[i][j], i, j)));
-            // Measured worst reconstruction errors over these 400 cases: f64 8.9e-16 and
-            // 1.1e-15, f32 4.3e-7 and 5.3e-7, Q16.16 8.3e-5 (5.4 LSB) and 3.1e-4 (20 LSB: 18
-            // rounded rotations of F^T F, whose eigenvectors the rounding moves by about
-            // LSB / gap when two singular values are close); tolerances about 1.3x those.
+            // Measured worst reconstruction errors over these 400 cases (2D, 3D): f64 6.7e-16
+            // and 1.1e-15, f32 2.8e-7 and 5.3e-7, Q16.16 4.9e-5 (3.2 LSB: the closed form's
+            // rounded unit vectors) and 3.1e-4 (20 LSB: 18 rounded rotations of F^T F, whose
+            // eigenvectors the rounding moves by about LSB / gap when two singular values are
+            // close); tolerances about 1.3x those.
             let errors = [
-                check::<f64, 2>(&f2, 1.2e-15),
+                check::<f64, 2>(&f2, 9e-16),
                 check::<f64, 3>(&f3, 1.5e-15),
-                check::<f32, 2>(&f2, 6e-7),
+                check::<f32, 2>(&f2, 3.6e-7),
                 check::<f32, 3>(&f3, 7e-7),
-                check::<I16F16, 2>(&f2, 1.1e-4),
+                check::<I16F16, 2>(&f2, 6.5e-5),
                 check::<I16F16, 3>(&f3, 4e-4),
             ];
             for (w, e) in worst.iter_mut().zip(errors) {
@@ -453,8 +522,13 @@ mod tests {
             }
         }
         assert!(worst.iter().all(|&w| w > 0.0), "{worst:?}");
-        // exact cases: a reflection, a rank-one matrix, zero, the identity
+        // exact cases: reflections, a half turn, rank-one matrices, zero, the identity
         check::<f64, 2>(&[[1.0, 0.0], [0.0, -2.0]], 1e-15);
+        check::<f64, 2>(&[[0.0, 1.0], [1.0, 0.0]], 1e-15);
+        check::<f64, 2>(&[[-1.0, 0.0], [0.0, -1.0]], 1e-15);
+        check::<f64, 2>(&[[1.0, 2.0], [2.0, 4.0]], 1e-15);
+        check::<I16F16, 2>(&[[0.0; 2]; 2], 0.0);
+        check::<I16F16, 2>(&[[1.0, 0.0], [0.0, 1.0]], 0.0);
         check::<f64, 3>(&[[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 0.0]], 1e-12);
         check::<f64, 3>(&[[0.0; 3]; 3], 0.0);
         check::<I16F16, 3>(&[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], 0.0);

@@ -23,7 +23,9 @@ pub enum Model {
     /// decomposition `F = U diag(s) V^T` (rotations `U`, `V`; a reflection in the sign of the
     /// smallest `s`), each `s` optionally clamped from below at the material's threshold,
     /// `P = U diag(2 mu (s - 1) + lambda sum(s - 1)) V^T`,
-    /// `psi = mu sum (s - 1)^2 + lambda (sum (s - 1))^2 / 2`.
+    /// `psi = mu sum (s - 1)^2 + lambda (sum (s - 1))^2 / 2`. The decomposition is a closed
+    /// form in 2D (square roots and divisions, no iteration) and six Jacobi sweeps of `F^T F`
+    /// in 3D; both rebuild `F` to a few units of the scalar's last place.
     Corotated,
     /// Neo-Hookean: `P = mu (F - F^-T) + lambda ln(J) F^-T`, `J = det F`,
     /// `psi = mu (F:F - D)/2 - mu ln J + lambda (ln J)^2 / 2`. An element with `J <= 0` is a

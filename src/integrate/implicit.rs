@@ -351,7 +351,13 @@ fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 /// both orders overflow.
 fn impulse<S: Scalar>(h: S, w: S, f: S) -> Option<S> {
     let (large, small) = if w > h { (w, h) } else { (h, w) };
-    f.checked_mul(large).and_then(|x| x.checked_mul(small)).or_else(|| f.checked_mul(small)?.checked_mul(large))
+    product(f, large, small).or_else(|| product(f, small, large))
+}
+
+/// `(a b) c`, out of line: [`impulse`] tries two orders through one copy of the code.
+#[inline(never)]
+fn product<S: Scalar>(a: S, b: S, c: S) -> Option<S> {
+    a.checked_mul(b)?.checked_mul(c)
 }
 
 /// Turns the velocity-unit residual `r` into the right-hand side of the linear system scaled
@@ -437,10 +443,8 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             && doublings > -126
             && (largest(r).is_none_or(|l| l >= two) || largest(p).is_none_or(|l| l >= two))
         {
-            for (r, (p, dv)) in r.iter_mut().zip(p.iter_mut().zip(dv.iter_mut())) {
-                for (r, (p, dv)) in r.iter_mut().zip(p.iter_mut().zip(dv.iter_mut())) {
-                    (*r, *p, *dv) = (half(*r), half(*p), half(*dv));
-                }
+            for v in [&mut *r, &mut *p, &mut *dv] {
+                rescale(v, -1)?;
             }
             (rr, best, stop) = (half(half(rr)), half(half(best)), half(half(stop)));
             doublings -= 1;
@@ -539,6 +543,7 @@ fn speed_of<S: Scalar, const D: usize>(vn: &[[S; D]]) -> Option<S> {
 }
 
 /// The largest component magnitude of `r`; `None` on overflow.
+#[inline(never)]
 fn largest<S: Scalar, const D: usize>(r: &[[S; D]]) -> Option<S> {
     let mut out = S::ZERO;
     for c in r.iter().flatten() {
@@ -571,15 +576,10 @@ fn scaled<S: Scalar>(x: S, n: u32) -> Option<S> {
 /// Scales `r` by a power of two so that its largest component magnitude is in [1/2, 1)
 /// (nothing for a zero `r`; at most 126 halvings or doublings); returns the exponent `e` of the
 /// factor `2^e`.
+#[inline(never)]
 fn normalise<S: Scalar, const D: usize>(r: &mut [[S; D]]) -> Result<i32, StepError> {
     let none = StepError::Overflow { particle: None };
-    let mut largest = S::ZERO;
-    for (i, c) in r.iter().enumerate().flat_map(|(i, r)| r.iter().map(move |c| (i, c))) {
-        let a = c.checked_abs().ok_or(overflow(i))?;
-        if a > largest {
-            largest = a;
-        }
-    }
+    let mut largest = largest(r).ok_or(none)?;
     let half = crate::vector::half(S::ONE).ok_or(none)?;
     let mut exponent = 0;
     while largest >= S::ONE && exponent > -126 {
@@ -596,6 +596,7 @@ fn normalise<S: Scalar, const D: usize>(r: &mut [[S; D]]) -> Result<i32, StepErr
 
 /// Multiplies `r` by `2^exponent`, by repeated doubling or halving (exact for floats away from
 /// the subnormals; halving rounds to nearest even in fixed point).
+#[inline(never)]
 fn rescale<S: Scalar, const D: usize>(r: &mut [[S; D]], exponent: i32) -> Result<(), StepError> {
     for _ in 0..exponent.unsigned_abs() {
         for (i, r) in r.iter_mut().enumerate() {

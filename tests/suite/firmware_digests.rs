@@ -18,7 +18,7 @@ fn host_digests_equal_the_boards() {
 }
 
 /// The firmware's Q16.16 corotated membrane (backward Euler, 10 steps of 0.1) against the same
-/// scenario in f64: every coordinate within 2e-4, about 13 LSB (measured 3.7e-5, 2.4 LSB): the
+/// scenario in f64: every coordinate within 2e-4, about 13 LSB (measured 3.4e-5, 2.2 LSB): the
 /// rounding of the rest data, the SVD's rotations and each Newton residual (solved to its
 /// rounding floor, a few LSB in velocity, times h = 0.1 per step) over 10 steps.
 #[test]
