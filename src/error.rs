@@ -27,6 +27,18 @@ pub enum Parameter {
     Position,
     /// A particle's velocity coordinate.
     Velocity,
+    /// A collider's point: a plane's point, a sphere's centre, a box's corners.
+    ColliderPoint,
+    /// A plane collider's normal.
+    Normal,
+    /// A sphere collider's radius.
+    Radius,
+    /// A box collider's corners (each coordinate of the minimum at most the maximum's).
+    BoxCorners,
+    /// A contact's coefficient of restitution `e`.
+    Restitution,
+    /// A contact's coefficient of friction `mu`.
+    Friction,
 }
 
 impl Parameter {
@@ -50,6 +62,12 @@ impl Parameter {
             Self::Anchor => "anchor point",
             Self::Position => "position",
             Self::Velocity => "velocity",
+            Self::ColliderPoint => "collider point",
+            Self::Normal => "collider normal",
+            Self::Radius => "collider radius",
+            Self::BoxCorners => "box corners",
+            Self::Restitution => "restitution",
+            Self::Friction => "friction coefficient",
         }
     }
 }
@@ -119,7 +137,14 @@ impl fmt::Display for ConfigError {
             Self::InvalidParameter { parameter, index } => {
                 let rule = match parameter {
                     Parameter::Mass => "finite and greater than zero",
-                    Parameter::Gravity | Parameter::Anchor | Parameter::Position | Parameter::Velocity => "finite",
+                    Parameter::Gravity
+                    | Parameter::Anchor
+                    | Parameter::Position
+                    | Parameter::Velocity
+                    | Parameter::ColliderPoint => "finite",
+                    Parameter::Normal => "finite and not zero",
+                    Parameter::BoxCorners => "finite, the minimum at most the maximum in every coordinate",
+                    Parameter::Restitution => "between 0 and 1",
                     _ => "finite and not negative",
                 };
                 write!(f, "{parameter} must be {rule}")?;

@@ -100,8 +100,9 @@ pub mod prelude {
     pub use crate::DynSystem;
     pub use crate::fixed::types::{I8F24, I16F16};
     pub use crate::{
-        AnchorSpring, ConfigError, Drag, Error, Evaluate, Force, ForwardEuler, Gravity, GridSprings, Integrator,
-        Particle, Rk4, Scalar, Spring, State, StepError, SymplecticEuler, System, VelocityVerlet, ZeroLengthSpring,
+        AnchorSpring, Collide, Collider, ConfigError, Drag, Error, Evaluate, Force, ForwardEuler, Gravity, GridSprings,
+        Integrator, Particle, PenaltyContact, ProjectionContact, Rk4, Scalar, Side, Spring, State, StepError,
+        SymplecticEuler, System, VelocityVerlet, ZeroLengthSpring,
     };
 }
 
@@ -109,6 +110,7 @@ pub mod prelude {
 mod aligned;
 mod analytic;
 mod cloth;
+mod collider;
 mod diagnostics;
 mod error;
 #[cfg(feature = "alloc")]
@@ -126,14 +128,15 @@ mod vector;
 
 pub use analytic::{DampedOscillator, OscillatorState, Regime};
 pub use cloth::{Cloth, Links, Pin};
+pub use collider::{AllParticles, Collider, Contact, ParticleSet, Side};
 pub use diagnostics::Diagnostics;
 pub use error::{AdvanceError, ConfigError, Error, Parameter, StepError};
 pub use force::{
     AnchorSpring, DampingProfile, Derivative, Drag, Element, Evaluate, FiniteElements, Force, Gravity, JacobianProduct,
-    Material, Model, Simplex, Spring, StiffnessCache, ZeroLengthSpring,
+    Material, Model, PenaltyContact, Simplex, Spring, StiffnessCache, ZeroLengthSpring,
 };
 pub use integrate::{
-    BackwardEuler, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, Rk4, Scheme,
+    BackwardEuler, Collide, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, ProjectionContact, Response, Rk4, Scheme,
     SolverSettings, SymplecticEuler, VelocityVerlet, Workspace,
 };
 pub use kernel::{BlockVisitor, EulerStep, GridSprings, Kernel, Pointwise, SpeedPath};

@@ -231,7 +231,7 @@ fn cross<S: Scalar, const D: usize>(a: &[S; D], b: &[S; D]) -> Option<[S; 3]> {
 }
 
 /// The length of `a`, by nested [`hypot`].
-fn norm<S: Scalar, const D: usize>(a: &[S; D]) -> Option<S> {
+pub(crate) fn norm<S: Scalar, const D: usize>(a: &[S; D]) -> Option<S> {
     a.iter().try_fold(S::ZERO, |acc, &x| hypot(acc, x))
 }
 

@@ -40,6 +40,7 @@ mod drag;
 mod fem;
 mod gravity;
 mod grid;
+mod penalty;
 mod spring;
 mod zero_length;
 
@@ -47,6 +48,7 @@ pub use anchor::AnchorSpring;
 pub use drag::Drag;
 pub use fem::{FiniteElements, Material, Model, Simplex, StiffnessCache};
 pub use gravity::Gravity;
+pub use penalty::PenaltyContact;
 pub use spring::Spring;
 pub use zero_length::ZeroLengthSpring;
 

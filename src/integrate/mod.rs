@@ -9,6 +9,7 @@
 //! written back; or, through [`Integrator::step_into`], written into a second copy of the
 //! state that the system adopts only when the step succeeds.
 
+mod contact;
 mod forward_euler;
 mod guarded;
 mod heun;
@@ -18,6 +19,7 @@ mod rk4;
 mod symplectic_euler;
 mod velocity_verlet;
 
+pub use contact::{Collide, ProjectionContact, Response};
 pub use forward_euler::ForwardEuler;
 pub use guarded::Guarded;
 pub use heun::Heun;
