@@ -2,8 +2,8 @@
 //! their velocities answer with restitution and friction.
 
 use super::{Integrator, NextState, Scheme, Workspace, commit};
-use crate::collider::{AllParticles, Collider, ParticleSet, for_each};
-use crate::vector::{add_scaled, dot, sub};
+use crate::collider::{AllParticles, Collider, Contact, ParticleSet, for_each};
+use crate::vector::{add_scaled, dot, scale, sub};
 use crate::{ConfigError, Force, Parameter, Scalar, StepError};
 
 /// What happens to the state after a step: contacts resolved by projection. Implemented by
@@ -17,8 +17,8 @@ use crate::{ConfigError, Force, Parameter, Scalar, StepError};
 /// use motes::{Collider, ProjectionContact, Response};
 /// let floor = ProjectionContact::new(Collider::plane([0.0_f32], [1.0])?, 0.5, 0.0)?;
 /// let (mut x, mut v) = ([[-0.25_f32]], [[-2.0]]);
-/// floor.respond(&mut x, &mut v, &[1.0])?;
-/// assert_eq!((x, v), ([[0.0]], [[1.0]])); // on the surface, reflected with e = 0.5
+/// floor.respond(&[[0.25]], &mut x, &mut v, &[1.0])?; // from 0.25 at the start of the step
+/// assert_eq!((x, v), ([[0.125]], [[1.0]])); // reflected with e = 0.5, and so is the depth
 /// # Ok::<(), motes::Error>(())
 /// ```
 pub trait Response<S: Scalar, const D: usize> {
@@ -30,27 +30,42 @@ pub trait Response<S: Scalar, const D: usize> {
     /// [`StepError::Overflow`] on fixed-point overflow, [`StepError::ParticleOutOfRange`] for a
     /// listed particle the state does not have. The state may then be partly resolved:
     /// [`Collide`] works on a copy, so that a failed step changes nothing.
-    fn respond(&self, position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError>;
+    fn respond(
+        &self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError>;
 }
 
 /// Contact with a [`Collider`] by projection, after the step. A particle found inside the
-/// collider, at depth `d` below the surface point `p` of normal `n`, is moved to `p`; if it
-/// approaches the surface (`v_n = v . n < 0`), its velocity `v = v_n n + v_t` becomes
+/// collider, at depth `d` below the surface point `p` of normal `n`, that approaches the
+/// surface (`v_n = v . n < 0`; `v = v_n n + v_t`) leaves the step with
 ///
 /// ```text
-/// v' = -e v_n n + v_t'      with the normal speed change  dv = -(1 + e) v_n
-/// v_t' = 0                       if |v_t| <= mu dv   (static friction: the particle sticks)
-/// v_t' = v_t - mu dv v_t / |v_t|  otherwise          (Coulomb: the tangential speed drops by mu dv)
+/// dv = -(1 + e) v_n                          the normal speed change
+/// v' = -e v_n n + v_t'
+/// sliding  (|v_t| > mu dv):  v_t' = v_t - mu dv v_t / |v_t|,   x' = p + e d n
+/// sticking (|v_t| <= mu dv): v_t' = 0,   x' = x0 + ((p - x0) . n + e d) n
 /// ```
 ///
-/// with the restitution `e` in `[0, 1]` and the friction coefficient `mu >= 0`. A particle
-/// that is inside but already leaving keeps its velocity. This is the one rule; it is applied
-/// to each listed particle independently, and the collider is at rest during the step.
+/// with the restitution `e` in `[0, 1]`, the friction coefficient `mu >= 0` and `x0` the
+/// position at the start of the step. The normal speed is reflected and scaled by `e`, and so
+/// is the penetration (`e = 0` puts the particle on the surface, `e = 1` mirrors it, so that
+/// a bounce neither gains nor loses height). Coulomb friction takes `mu dv` off the tangential
+/// speed; when that would stop it, the particle sticks, and the step's tangential motion is
+/// undone too (`x0` moved along `n` to the surface), so that a particle held by static
+/// friction does not creep down a slope. A particle that is inside but already leaving is
+/// moved to `p` and keeps its velocity. If the new position is inside the collider again (a
+/// curved surface, a corner), it becomes that position's surface point. This is the one rule;
+/// it is applied to each listed particle independently, and the collider is at rest during
+/// the step.
 ///
 /// On a surface under gravity `g` with `e = 0`, each step the particle falls `g dt` into the
 /// surface and is put back, so the friction slows it by `mu g dt` per step: Coulomb's law.
-/// With `e > 0` a resting particle hops by `e g dt` (the height it reaches is of order `e g
-/// dt^2`), and on average the normal impulse is still `m g`.
+/// With `e > 0` a resting particle hops by `e g dt` each step; on average the normal impulse
+/// is still `m g`.
 ///
 /// # Numeric behaviour
 ///
@@ -84,8 +99,9 @@ pub trait Response<S: Scalar, const D: usize> {
 /// let walls = ProjectionContact::new(room, q("1"), q("0"))?.only([0_u32, 1]);
 /// let mut x = [[q("1.5"), q("0.5")], [q("0.5"), q("0.5")], [q("-2"), q("0")]];
 /// let mut v = [[q("2"), q("1")], [q("0"), q("0")], [q("-1"), q("0")]];
-/// walls.respond(&mut x, &mut v, &[q("1"); 3])?;
-/// assert_eq!((x[0], v[0]), ([q("1"), q("0.5")], [q("-2"), q("1")])); // e = 1: reflected
+/// let before = x;
+/// walls.respond(&before, &mut x, &mut v, &[q("1"); 3])?;
+/// assert_eq!((x[0], v[0]), ([q("0.5"), q("0.5")], [q("-2"), q("1")])); // e = 1: mirrored
 /// assert_eq!((x[2], v[2]), ([q("-2"), q("0")], [q("-1"), q("0")])); // not listed
 /// # Ok::<(), motes::Error>(())
 /// ```
@@ -147,37 +163,56 @@ impl<S: Scalar, const D: usize, P: ParticleSet> ProjectionContact<S, D, P> {
         self.friction
     }
 
-    /// The velocity after contact of a particle moving at `v` into a surface of normal `n`.
-    fn rebound(&self, v: [S; D], n: [S; D]) -> Option<[S; D]> {
+    /// The position and velocity after contact of a particle that was at `before` at the start
+    /// of the step and is now inside the collider (`contact`), moving at `v`.
+    fn resolve(&self, before: [S; D], v: [S; D], contact: &Contact<S, D>) -> Option<([S; D], [S; D])> {
+        let Contact { point, normal: n, depth } = *contact;
         let along = dot(v, n)?;
         if along >= S::ZERO {
-            return Some(v);
+            return Some((point, v));
         }
-        let tangential = sub(v, crate::vector::scale(along, n)?)?;
+        let tangential = sub(v, scale(along, n)?)?;
         // dv = -(1 + e) v_n >= 0, and the tangential speed it can take away.
         let change = along.checked_add(self.restitution.checked_mul(along)?)?.checked_neg()?;
         let grip = self.friction.checked_mul(change)?;
         let speed = crate::matrix::norm(&tangential)?;
-        let kept = if speed <= grip {
-            [S::ZERO; D]
+        let rebound = self.restitution.checked_mul(depth)?;
+        let (kept, moved) = if speed <= grip {
+            // Static: no tangential motion over the step either.
+            let back = dot(sub(point, before)?, n)?.checked_add(rebound)?;
+            ([S::ZERO; D], add_scaled(before, back, n)?)
         } else {
             let mut unit = tangential;
             for c in &mut unit {
                 *c = c.checked_div(speed)?;
             }
-            add_scaled(tangential, grip.checked_neg()?, unit)?
+            (add_scaled(tangential, grip.checked_neg()?, unit)?, add_scaled(point, rebound, n)?)
+        };
+        // On a curved surface, or in a corner, the moved point may be inside again: then the
+        // surface point itself.
+        let moved = match self.collider.contact(moved).ok()? {
+            Some(again) => again.point,
+            _ => moved,
         };
         let normal_speed = self.restitution.checked_mul(along)?.checked_neg()?;
-        add_scaled(kept, normal_speed, n)
+        Some((moved, add_scaled(kept, normal_speed, n)?))
     }
 }
 
 impl<S: Scalar, const D: usize, P: ParticleSet> Response<S, D> for ProjectionContact<S, D, P> {
-    fn respond(&self, position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
-        let n = position.len().min(velocity.len()).min(inv_mass.len());
+    fn respond(
+        &self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError> {
+        let n = position.len().min(velocity.len()).min(inv_mass.len()).min(previous.len());
         for_each(&self.particles, n, |i| {
             let missing = StepError::ParticleOutOfRange { particle: i };
-            let (Some(x), Some(v), Some(w)) = (position.get_mut(i), velocity.get_mut(i), inv_mass.get(i)) else {
+            let (Some(x), Some(v), Some(w), Some(before)) =
+                (position.get_mut(i), velocity.get_mut(i), inv_mass.get(i), previous.get(i))
+            else {
                 return Err(missing);
             };
             if *w == S::ZERO {
@@ -185,8 +220,7 @@ impl<S: Scalar, const D: usize, P: ParticleSet> Response<S, D> for ProjectionCon
             }
             let e = StepError::Overflow { particle: Some(i) };
             if let Some(contact) = self.collider.contact(*x).map_err(|_| e)? {
-                *v = self.rebound(*v, contact.normal).ok_or(e)?;
-                *x = contact.point;
+                (*x, *v) = self.resolve(*before, *v, &contact).ok_or(e)?;
             }
             Ok(())
         })
@@ -194,62 +228,62 @@ impl<S: Scalar, const D: usize, P: ParticleSet> Response<S, D> for ProjectionCon
 }
 
 impl<S: Scalar, const D: usize> Response<S, D> for () {
-    fn respond(&self, _: &mut [[S; D]], _: &mut [[S; D]], _: &[S]) -> Result<(), StepError> {
+    fn respond(&self, _: &[[S; D]], _: &mut [[S; D]], _: &mut [[S; D]], _: &[S]) -> Result<(), StepError> {
         Ok(())
     }
 }
 
 impl<S: Scalar, const D: usize, R: Response<S, D> + ?Sized> Response<S, D> for &R {
-    fn respond(&self, position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
-        (**self).respond(position, velocity, inv_mass)
+    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+        (**self).respond(previous, position, velocity, inv_mass)
     }
 }
 
 impl<S: Scalar, const D: usize, R: Response<S, D>> Response<S, D> for [R] {
-    fn respond(&self, position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
-        self.iter().try_for_each(|r| r.respond(position, velocity, inv_mass))
+    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+        self.iter().try_for_each(|r| r.respond(previous, position, velocity, inv_mass))
     }
 }
 
 impl<S: Scalar, const D: usize, R: Response<S, D>, const M: usize> Response<S, D> for [R; M] {
-    fn respond(&self, position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
-        self[..].respond(position, velocity, inv_mass)
+    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+        self[..].respond(previous, position, velocity, inv_mass)
     }
 }
 
 impl<S: Scalar, const D: usize, R: Response<S, D>, const M: usize> Response<S, D> for heapless::Vec<R, M> {
-    fn respond(&self, position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
-        self[..].respond(position, velocity, inv_mass)
+    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+        self[..].respond(previous, position, velocity, inv_mass)
     }
 }
 
 #[cfg(feature = "alloc")]
 impl<S: Scalar, const D: usize, R: Response<S, D>> Response<S, D> for alloc::vec::Vec<R> {
-    fn respond(&self, position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
-        self[..].respond(position, velocity, inv_mass)
+    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+        self[..].respond(previous, position, velocity, inv_mass)
     }
 }
 
 impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>> Response<S, D> for (A, B) {
-    fn respond(&self, position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
-        self.0.respond(position, velocity, inv_mass)?;
-        self.1.respond(position, velocity, inv_mass)
+    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+        self.0.respond(previous, position, velocity, inv_mass)?;
+        self.1.respond(previous, position, velocity, inv_mass)
     }
 }
 
 impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>, C: Response<S, D>> Response<S, D> for (A, B, C) {
-    fn respond(&self, position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
-        (&self.0, &self.1).respond(position, velocity, inv_mass)?;
-        self.2.respond(position, velocity, inv_mass)
+    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+        (&self.0, &self.1).respond(previous, position, velocity, inv_mass)?;
+        self.2.respond(previous, position, velocity, inv_mass)
     }
 }
 
 impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>, C: Response<S, D>, E: Response<S, D>>
     Response<S, D> for (A, B, C, E)
 {
-    fn respond(&self, position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
-        (&self.0, &self.1, &self.2).respond(position, velocity, inv_mass)?;
-        self.3.respond(position, velocity, inv_mass)
+    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+        (&self.0, &self.1, &self.2).respond(previous, position, velocity, inv_mass)?;
+        self.3.respond(previous, position, velocity, inv_mass)
     }
 }
 
@@ -319,7 +353,7 @@ impl<S: Scalar, const D: usize, I: Integrator<S, D>, R: Response<S, D>> Integrat
             StepError::ScratchTooSmall { .. } => short,
             other => other,
         })?;
-        self.response.respond(x, v, inv_mass)?;
+        self.response.respond(position, x, v, inv_mass)?;
         commit(position, velocity, x, v)
     }
 
@@ -347,7 +381,7 @@ impl<S: Scalar, const D: usize, I: Integrator<S, D>, R: Response<S, D>> Integrat
         };
         self.integrator.step_into(inner, forces, dt)?;
         let [x, v] = super::next_buffers(n, next_position, next_velocity)?;
-        self.response.respond(x, v, inv_mass)?;
+        self.response.respond(position, x, v, inv_mass)?;
         let (flat_x, flat_v) = (x.as_flattened(), v.as_flattened());
         if crate::vector::all_finite(flat_x) & crate::vector::all_finite(flat_v) {
             Ok(())
