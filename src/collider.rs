@@ -106,7 +106,8 @@ impl<S: Scalar, const D: usize> Collider<S, D> {
         }
         let mut unit = [S::ZERO; D];
         for (u, c) in unit.iter_mut().zip(normal) {
-            *u = S::from_f64(c.to_f64() / length).ok_or(ConfigError::Unrepresentable { parameter: Parameter::Normal })?;
+            *u = S::from_f64(c.to_f64() / length)
+                .ok_or(ConfigError::Unrepresentable { parameter: Parameter::Normal })?;
         }
         if unit.iter().all(|c| *c == S::ZERO) {
             return Err(ConfigError::Unrepresentable { parameter: Parameter::Normal });
@@ -196,7 +197,9 @@ fn finite<S: Scalar, const D: usize>(p: &[S; D]) -> Result<(), ConfigError> {
     }
 }
 
-/// The contact of `x` with `shape`; `None` on overflow.
+/// The contact of `x` with `shape`: `None` on overflow (so that checked arithmetic can use
+/// `?`), `Some(None)` without contact.
+#[allow(clippy::option_option)]
 fn geometry<S: Scalar, const D: usize>(shape: Shape<S, D>, x: [S; D]) -> Option<Option<Contact<S, D>>> {
     match shape {
         Shape::Plane { point, normal } => {

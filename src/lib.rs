@@ -136,8 +136,8 @@ pub use force::{
     Material, Model, PenaltyContact, Simplex, Spring, StiffnessCache, ZeroLengthSpring,
 };
 pub use integrate::{
-    BackwardEuler, Collide, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState, ProjectionContact, Response, Rk4, Scheme,
-    SolverSettings, SymplecticEuler, VelocityVerlet, Workspace,
+    BackwardEuler, Collide, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState,
+    ProjectionContact, Response, Rk4, Scheme, SolverSettings, SymplecticEuler, VelocityVerlet, Workspace,
 };
 pub use kernel::{BlockVisitor, EulerStep, GridSprings, Kernel, Pointwise, SpeedPath};
 pub use particle::Particle;

@@ -142,7 +142,12 @@ impl<S: Scalar, const D: usize, P: ParticleSet> Force<S, D> for PenaltyContact<S
         self.contacts(state.position, |i, c| {
             let e = overflow(i);
             let along = dot(read(state.velocity, i)?, c.normal).ok_or(e)?;
-            let push = self.stiffness.checked_mul(c.depth).ok_or(e)?.checked_sub(self.damping.checked_mul(along).ok_or(e)?).ok_or(e)?;
+            let push = self
+                .stiffness
+                .checked_mul(c.depth)
+                .ok_or(e)?
+                .checked_sub(self.damping.checked_mul(along).ok_or(e)?)
+                .ok_or(e)?;
             let f = slot(force, i)?;
             *f = add_scaled(*f, push, c.normal).ok_or(e)?;
             Ok(())

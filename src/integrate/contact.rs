@@ -234,45 +234,87 @@ impl<S: Scalar, const D: usize> Response<S, D> for () {
 }
 
 impl<S: Scalar, const D: usize, R: Response<S, D> + ?Sized> Response<S, D> for &R {
-    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+    fn respond(
+        &self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError> {
         (**self).respond(previous, position, velocity, inv_mass)
     }
 }
 
 impl<S: Scalar, const D: usize, R: Response<S, D>> Response<S, D> for [R] {
-    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+    fn respond(
+        &self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError> {
         self.iter().try_for_each(|r| r.respond(previous, position, velocity, inv_mass))
     }
 }
 
 impl<S: Scalar, const D: usize, R: Response<S, D>, const M: usize> Response<S, D> for [R; M] {
-    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+    fn respond(
+        &self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError> {
         self[..].respond(previous, position, velocity, inv_mass)
     }
 }
 
 impl<S: Scalar, const D: usize, R: Response<S, D>, const M: usize> Response<S, D> for heapless::Vec<R, M> {
-    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+    fn respond(
+        &self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError> {
         self[..].respond(previous, position, velocity, inv_mass)
     }
 }
 
 #[cfg(feature = "alloc")]
 impl<S: Scalar, const D: usize, R: Response<S, D>> Response<S, D> for alloc::vec::Vec<R> {
-    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+    fn respond(
+        &self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError> {
         self[..].respond(previous, position, velocity, inv_mass)
     }
 }
 
 impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>> Response<S, D> for (A, B) {
-    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+    fn respond(
+        &self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError> {
         self.0.respond(previous, position, velocity, inv_mass)?;
         self.1.respond(previous, position, velocity, inv_mass)
     }
 }
 
 impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>, C: Response<S, D>> Response<S, D> for (A, B, C) {
-    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+    fn respond(
+        &self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError> {
         (&self.0, &self.1).respond(previous, position, velocity, inv_mass)?;
         self.2.respond(previous, position, velocity, inv_mass)
     }
@@ -281,7 +323,13 @@ impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>, C: Respons
 impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>, C: Response<S, D>, E: Response<S, D>>
     Response<S, D> for (A, B, C, E)
 {
-    fn respond(&self, previous: &[[S; D]], position: &mut [[S; D]], velocity: &mut [[S; D]], inv_mass: &[S]) -> Result<(), StepError> {
+    fn respond(
+        &self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError> {
         (&self.0, &self.1, &self.2).respond(previous, position, velocity, inv_mass)?;
         self.3.respond(previous, position, velocity, inv_mass)
     }
@@ -365,8 +413,17 @@ impl<S: Scalar, const D: usize, I: Integrator<S, D>, R: Response<S, D>> Integrat
         forces: &F,
         dt: S,
     ) -> Result<(), StepError> {
-        let NextState { position, velocity, mass, inv_mass, inv_mass_components, gravity_force, next_position, next_velocity, scratch } =
-            next;
+        let NextState {
+            position,
+            velocity,
+            mass,
+            inv_mass,
+            inv_mass_components,
+            gravity_force,
+            next_position,
+            next_velocity,
+            scratch,
+        } = next;
         let n = position.len();
         let inner = NextState {
             position,
@@ -386,7 +443,8 @@ impl<S: Scalar, const D: usize, I: Integrator<S, D>, R: Response<S, D>> Integrat
         if crate::vector::all_finite(flat_x) & crate::vector::all_finite(flat_v) {
             Ok(())
         } else {
-            let particle = x.iter().zip(v.iter()).position(|(x, v)| !crate::vector::is_finite(x) || !crate::vector::is_finite(v));
+            let particle =
+                x.iter().zip(v.iter()).position(|(x, v)| !crate::vector::is_finite(x) || !crate::vector::is_finite(v));
             Err(StepError::NonFinite { particle: particle.unwrap_or(0) })
         }
     }

@@ -9,6 +9,7 @@ mod common;
 
 mod analytic;
 mod cloth;
+mod contact;
 mod errors;
 mod fem;
 mod firmware_digests;
