@@ -39,6 +39,10 @@ pub enum Parameter {
     Restitution,
     /// A contact's coefficient of friction `mu`.
     Friction,
+    /// The radius of colliding particles.
+    ParticleRadius,
+    /// The bucket table of a collision broad phase (it needs at least one bucket).
+    Buckets,
 }
 
 impl Parameter {
@@ -68,6 +72,8 @@ impl Parameter {
             Self::BoxCorners => "box corners",
             Self::Restitution => "restitution",
             Self::Friction => "friction coefficient",
+            Self::ParticleRadius => "particle radius",
+            Self::Buckets => "broad-phase bucket table",
         }
     }
 }
@@ -136,7 +142,7 @@ impl fmt::Display for ConfigError {
         match *self {
             Self::InvalidParameter { parameter, index } => {
                 let rule = match parameter {
-                    Parameter::Mass => "finite and greater than zero",
+                    Parameter::Mass | Parameter::ParticleRadius => "finite and greater than zero",
                     Parameter::Gravity
                     | Parameter::Anchor
                     | Parameter::Position
@@ -145,6 +151,7 @@ impl fmt::Display for ConfigError {
                     Parameter::Normal => "finite and not zero",
                     Parameter::BoxCorners => "finite, the minimum at most the maximum in every coordinate",
                     Parameter::Restitution => "between 0 and 1",
+                    Parameter::Buckets => "at least one bucket long",
                     _ => "finite and not negative",
                 };
                 write!(f, "{parameter} must be {rule}")?;
@@ -227,6 +234,14 @@ pub enum StepError {
         /// Newton iterations done.
         iterations: u32,
     },
+    /// A fixed-capacity buffer (a collision broad phase's particle list) is shorter than the
+    /// number of particles it must hold.
+    CapacityExceeded {
+        /// Entries needed.
+        needed: usize,
+        /// Entries the buffer holds.
+        capacity: usize,
+    },
     /// The scratch memory given to the integrator is smaller than it needs.
     ScratchTooSmall {
         /// Buffers of one vector per particle that the integrator needs.
@@ -252,6 +267,9 @@ impl fmt::Display for StepError {
             }
             Self::NotConverged { iterations } => {
                 write!(f, "implicit solve did not converge in {iterations} Newton iterations")
+            }
+            Self::CapacityExceeded { needed, capacity } => {
+                write!(f, "a buffer of {capacity} entries must hold {needed} (give the broad phase a longer one)")
             }
             Self::ScratchTooSmall { needed, available } => {
                 write!(f, "integrator needs {needed} scratch buffers, {available} available")

@@ -15,7 +15,7 @@ use crate::{ConfigError, Force, Parameter, Scalar, StepError};
 ///
 /// ```
 /// use motes::{Collider, ProjectionContact, Response};
-/// let floor = ProjectionContact::new(Collider::plane([0.0_f32], [1.0])?, 0.5, 0.0)?;
+/// let mut floor = ProjectionContact::new(Collider::plane([0.0_f32], [1.0])?, 0.5, 0.0)?;
 /// let (mut x, mut v) = ([[-0.25_f32]], [[-2.0]]);
 /// floor.respond(&[[0.25]], &mut x, &mut v, &[1.0])?; // from 0.25 at the start of the step
 /// assert_eq!((x, v), ([[0.125]], [[1.0]])); // reflected with e = 0.5, and so is the depth
@@ -31,7 +31,7 @@ pub trait Response<S: Scalar, const D: usize> {
     /// listed particle the state does not have. The state may then be partly resolved:
     /// [`Collide`] works on a copy, so that a failed step changes nothing.
     fn respond(
-        &self,
+        &mut self,
         previous: &[[S; D]],
         position: &mut [[S; D]],
         velocity: &mut [[S; D]],
@@ -96,7 +96,7 @@ pub trait Response<S: Scalar, const D: usize> {
 /// use motes::fixed::types::I16F16;
 /// let q = I16F16::lit;
 /// let room = Collider::aabb([q("0"), q("0")], [q("1"), q("1")], Side::Inside)?;
-/// let walls = ProjectionContact::new(room, q("1"), q("0"))?.only([0_u32, 1]);
+/// let mut walls = ProjectionContact::new(room, q("1"), q("0"))?.only([0_u32, 1]);
 /// let mut x = [[q("1.5"), q("0.5")], [q("0.5"), q("0.5")], [q("-2"), q("0")]];
 /// let mut v = [[q("2"), q("1")], [q("0"), q("0")], [q("-1"), q("0")]];
 /// let before = x;
@@ -201,7 +201,7 @@ impl<S: Scalar, const D: usize, P: ParticleSet> ProjectionContact<S, D, P> {
 
 impl<S: Scalar, const D: usize, P: ParticleSet> Response<S, D> for ProjectionContact<S, D, P> {
     fn respond(
-        &self,
+        &mut self,
         previous: &[[S; D]],
         position: &mut [[S; D]],
         velocity: &mut [[S; D]],
@@ -228,14 +228,14 @@ impl<S: Scalar, const D: usize, P: ParticleSet> Response<S, D> for ProjectionCon
 }
 
 impl<S: Scalar, const D: usize> Response<S, D> for () {
-    fn respond(&self, _: &[[S; D]], _: &mut [[S; D]], _: &mut [[S; D]], _: &[S]) -> Result<(), StepError> {
+    fn respond(&mut self, _: &[[S; D]], _: &mut [[S; D]], _: &mut [[S; D]], _: &[S]) -> Result<(), StepError> {
         Ok(())
     }
 }
 
-impl<S: Scalar, const D: usize, R: Response<S, D> + ?Sized> Response<S, D> for &R {
+impl<S: Scalar, const D: usize, R: Response<S, D> + ?Sized> Response<S, D> for &mut R {
     fn respond(
-        &self,
+        &mut self,
         previous: &[[S; D]],
         position: &mut [[S; D]],
         velocity: &mut [[S; D]],
@@ -247,19 +247,19 @@ impl<S: Scalar, const D: usize, R: Response<S, D> + ?Sized> Response<S, D> for &
 
 impl<S: Scalar, const D: usize, R: Response<S, D>> Response<S, D> for [R] {
     fn respond(
-        &self,
+        &mut self,
         previous: &[[S; D]],
         position: &mut [[S; D]],
         velocity: &mut [[S; D]],
         inv_mass: &[S],
     ) -> Result<(), StepError> {
-        self.iter().try_for_each(|r| r.respond(previous, position, velocity, inv_mass))
+        self.iter_mut().try_for_each(|r| r.respond(previous, position, velocity, inv_mass))
     }
 }
 
 impl<S: Scalar, const D: usize, R: Response<S, D>, const M: usize> Response<S, D> for [R; M] {
     fn respond(
-        &self,
+        &mut self,
         previous: &[[S; D]],
         position: &mut [[S; D]],
         velocity: &mut [[S; D]],
@@ -271,7 +271,7 @@ impl<S: Scalar, const D: usize, R: Response<S, D>, const M: usize> Response<S, D
 
 impl<S: Scalar, const D: usize, R: Response<S, D>, const M: usize> Response<S, D> for heapless::Vec<R, M> {
     fn respond(
-        &self,
+        &mut self,
         previous: &[[S; D]],
         position: &mut [[S; D]],
         velocity: &mut [[S; D]],
@@ -284,7 +284,7 @@ impl<S: Scalar, const D: usize, R: Response<S, D>, const M: usize> Response<S, D
 #[cfg(feature = "alloc")]
 impl<S: Scalar, const D: usize, R: Response<S, D>> Response<S, D> for alloc::vec::Vec<R> {
     fn respond(
-        &self,
+        &mut self,
         previous: &[[S; D]],
         position: &mut [[S; D]],
         velocity: &mut [[S; D]],
@@ -296,7 +296,7 @@ impl<S: Scalar, const D: usize, R: Response<S, D>> Response<S, D> for alloc::vec
 
 impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>> Response<S, D> for (A, B) {
     fn respond(
-        &self,
+        &mut self,
         previous: &[[S; D]],
         position: &mut [[S; D]],
         velocity: &mut [[S; D]],
@@ -309,13 +309,13 @@ impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>> Response<S
 
 impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>, C: Response<S, D>> Response<S, D> for (A, B, C) {
     fn respond(
-        &self,
+        &mut self,
         previous: &[[S; D]],
         position: &mut [[S; D]],
         velocity: &mut [[S; D]],
         inv_mass: &[S],
     ) -> Result<(), StepError> {
-        (&self.0, &self.1).respond(previous, position, velocity, inv_mass)?;
+        (&mut self.0, &mut self.1).respond(previous, position, velocity, inv_mass)?;
         self.2.respond(previous, position, velocity, inv_mass)
     }
 }
@@ -324,13 +324,13 @@ impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>, C: Respons
     Response<S, D> for (A, B, C, E)
 {
     fn respond(
-        &self,
+        &mut self,
         previous: &[[S; D]],
         position: &mut [[S; D]],
         velocity: &mut [[S; D]],
         inv_mass: &[S],
     ) -> Result<(), StepError> {
-        (&self.0, &self.1, &self.2).respond(previous, position, velocity, inv_mass)?;
+        (&mut self.0, &mut self.1, &mut self.2).respond(previous, position, velocity, inv_mass)?;
         self.3.respond(previous, position, velocity, inv_mass)
     }
 }

@@ -9,6 +9,7 @@
 //! written back; or, through [`Integrator::step_into`], written into a second copy of the
 //! state that the system adopts only when the step succeeds.
 
+mod collisions;
 mod contact;
 mod forward_euler;
 mod guarded;
@@ -19,6 +20,7 @@ mod rk4;
 mod symplectic_euler;
 mod velocity_verlet;
 
+pub use collisions::ParticleCollisions;
 pub use contact::{Collide, ProjectionContact, Response};
 pub use forward_euler::ForwardEuler;
 pub use guarded::Guarded;

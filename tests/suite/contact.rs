@@ -247,7 +247,7 @@ fn no_particle_ends_inside_a_collider() {
         for collider in colliders {
             for e in [0.0, 0.5, 1.0] {
                 for mu in [0.0, 0.3, 2.0] {
-                    let response = ProjectionContact::new(*collider, e, mu).unwrap();
+                    let mut response = ProjectionContact::new(*collider, e, mu).unwrap();
                     for _ in 0..200 {
                         let before: [[f64; D]; 8] = core::array::from_fn(|_| core::array::from_fn(|_| next()));
                         let mut x: [[f64; D]; 8] = core::array::from_fn(|_| core::array::from_fn(|_| next()));
@@ -399,4 +399,126 @@ fn bad_contact_parameters_are_rejected() {
     // A normal of one unit in the last place is normalised in f64: still a valid plane.
     let tiny = motes::fixed::types::I16F16::from_bits(1);
     assert!(Collider::plane([tiny; 2], [tiny, tiny]).is_ok());
+}
+
+/// Two particles colliding head on: momentum is conserved (exactly in fixed point for equal
+/// masses, whose impulses are equal and opposite bit for bit; to a few units in the last place
+/// in floats and for unequal masses) and the relative speed is reversed and scaled by `e`
+/// (within the rounding of `(1 + e) u / (w_i + w_j)`).
+fn head_on_collisions_conserve_momentum<S: Scalar>(ulps: f64) {
+    use motes::ParticleCollisions;
+    let u = S::EPSILON.to_f64();
+    for (e, (ma, mb)) in [(0.0, (1.0, 1.0)), (0.5, (1.0, 1.0)), (1.0, (1.0, 1.0)), (0.5, (1.0, 4.0)), (0.8, (2.0, 0.5))]
+    {
+        let collisions = ParticleCollisions::new(s::<S>(0.125), s(e), S::ZERO, [0_u64; 2], [0_u32; 16]).unwrap();
+        let pair = [
+            Particle::free([s(-0.5), S::ZERO], [s(1.5), S::ZERO], s(ma)).unwrap(),
+            Particle::free([s(0.5), S::ZERO], [s(-1.0), S::ZERO], s(mb)).unwrap(),
+        ];
+        let mut sys = System::new(pair, ()).unwrap().with_scratch::<3>();
+        let before = to_f64(sys.momentum().unwrap());
+        let mut integrator = Collide::new(SymplecticEuler, collisions);
+        for _ in 0..256 {
+            sys.step(&mut integrator, s(1.0 / 256.0)).unwrap();
+        }
+        let after = to_f64(sys.momentum().unwrap());
+        let [va, vb] = [to_f64(sys.velocity(0).unwrap()), to_f64(sys.velocity(1).unwrap())];
+        let tolerance = if S::IS_FIXED && ma == mb { 0.0 } else { ulps * u * 4.0 };
+        assert!((after[0] - before[0]).abs() <= tolerance, "{}: e {e}: momentum {before:?} -> {after:?}", S::NAME);
+        assert_eq!(after[1], 0.0);
+        let relative = vb[0] - va[0];
+        assert!((relative - e * 2.5).abs() <= ulps * u * 4.0, "{}: e {e}: relative speed after {relative}", S::NAME);
+        let gap = to_f64(sys.position(1).unwrap())[0] - to_f64(sys.position(0).unwrap())[0];
+        assert!(gap >= 0.25 - ulps * u, "{}: e {e}: they overlap ({gap})", S::NAME);
+    }
+}
+
+per_scalar!(head_on_collisions_conserve_momentum {
+    f64: f64 => 4.0,
+    f32: f32 => 4.0,
+    q16_16: I16F16 => 4.0,
+    q8_24: I8F24 => 4.0,
+});
+
+/// Random dense states in 2D and 3D.
+fn cloud<const D: usize>(n: usize, side: f64, seed: u64) -> (Vec<[f64; D]>, Vec<[f64; D]>, Vec<f64>) {
+    let mut state = seed;
+    let mut next = move || {
+        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let x = (0..n).map(|_| core::array::from_fn(|_| side * (next() - 0.5))).collect();
+    let v = (0..n).map(|_| core::array::from_fn(|_| 2.0 * next() - 1.0)).collect();
+    let w = (0..n).map(|i| if i % 17 == 0 { 0.0 } else { 0.5 + next() }).collect();
+    (x, v, w)
+}
+
+/// The broad phase only finds candidates: the pairs resolved, and their order, do not depend
+/// on the hash table. One bucket (every particle a candidate of every other), a prime number
+/// of them and many: the same bits, for a dense cloud (many chains of overlaps) in 2D and 3D.
+#[test]
+fn collisions_do_not_depend_on_the_bucket_count() {
+    use motes::ParticleCollisions;
+    fn check<const D: usize>(side: f64) {
+        let (x0, v0, w) = cloud::<D>(600, side, 7);
+        let mut results = Vec::new();
+        for buckets in [1, 7, 4096] {
+            let mut collisions =
+                ParticleCollisions::new(0.05, 0.4, 0.3, vec![0_u64; 600], vec![0_u32; buckets]).unwrap();
+            let (mut x, mut v) = (x0.clone(), v0.clone());
+            collisions.respond(&x0, &mut x, &mut v, &w).unwrap();
+            results.push((x, v));
+        }
+        assert_ne!(results[0].0, x0, "nothing collided");
+        assert_eq!(results[0], results[1]);
+        assert_eq!(results[0], results[2]);
+    }
+    check::<2>(1.5);
+    check::<3>(0.6);
+}
+
+/// Pairs far from any other (a sparse cloud) all end exactly `2 r` apart or more, each found
+/// by the broad phase: compared with every pair by brute force.
+#[test]
+fn isolated_overlapping_pairs_are_all_separated() {
+    use motes::ParticleCollisions;
+    let (x0, v0, w) = cloud::<3>(2000, 10.0, 11);
+    let r = 0.1;
+    let distance =
+        |a: &[f64; 3], b: &[f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    let near = |i: usize, reach: f64| (0..x0.len()).filter(|&k| k != i && distance(&x0[i], &x0[k]) < reach).count();
+    let mut overlapping = Vec::new();
+    for i in 0..x0.len() {
+        for j in i + 1..x0.len() {
+            let close = distance(&x0[i], &x0[j]) < 2.0 * r && w[i] + w[j] > 0.0;
+            if close && near(i, 6.0 * r) == 1 && near(j, 6.0 * r) == 1 {
+                overlapping.push((i, j));
+            }
+        }
+    }
+    let mut collisions = ParticleCollisions::new(r, 0.5, 0.0, vec![0_u64; 2000], vec![0_u32; 2048]).unwrap();
+    let (mut x, mut v) = (x0.clone(), v0.clone());
+    collisions.respond(&x0, &mut x, &mut v, &w).unwrap();
+    assert!(overlapping.len() >= 10, "only {} pairs", overlapping.len());
+    let moved = (0..x0.len()).filter(|&i| x[i] != x0[i]).count();
+    assert!(moved >= overlapping.len(), "{moved} particles moved for {} pairs", overlapping.len());
+    for (i, j) in overlapping {
+        assert!(distance(&x[i], &x[j]) >= 2.0 * r - 1e-12, "pair ({i}, {j}) still overlaps");
+    }
+}
+
+/// A broad phase too small for the system is a typed error, and the step changes nothing.
+#[test]
+fn a_short_broad_phase_is_a_typed_error() {
+    use motes::{ParticleCollisions, StepError};
+    let collisions = ParticleCollisions::new(0.1_f32, 0.5, 0.0, [0_u64; 2], [0_u32; 4]).unwrap();
+    let balls = [Particle::free([0.0], [1.0], 1.0).unwrap(); 3];
+    let mut sys = System::new(balls, ()).unwrap().with_scratch::<3>();
+    let mut integrator = Collide::new(SymplecticEuler, collisions);
+    let error = StepError::CapacityExceeded { needed: 3, capacity: 2 };
+    assert_eq!(sys.step(&mut integrator, 0.1), Err(error));
+    assert_eq!(sys.positions(), &[[0.0]; 3]);
+    assert_eq!(error.to_string(), "a buffer of 2 entries must hold 3 (give the broad phase a longer one)");
+    assert!(ParticleCollisions::new(0.1_f32, 0.5, 0.0, [0_u64; 2], [0_u32; 0]).is_err());
+    assert!(ParticleCollisions::new(0.0_f32, 0.5, 0.0, [0_u64; 2], [0_u32; 1]).is_err());
 }
