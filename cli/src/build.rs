@@ -8,12 +8,14 @@ use motes::{
     ZeroLengthSpring,
 };
 
+use crate::contact::{Penalties, penalties};
 use crate::lattice::Lattice;
 use crate::scenario::{ParticleSpec, ScalarKind, Scenario, ScenarioError};
 
-/// The force set of a general scenario: a spring list, anchor springs, gravity, drag and
-/// finite elements.
-pub type Forces<S, const D: usize> = (Springs<S>, Vec<AnchorSpring<S, D>>, Gravity<S, D>, Drag<S>, Elements<S, D>);
+/// The force set of a general scenario: a spring list, anchor springs, gravity, drag, finite
+/// elements and penalty colliders.
+pub type Forces<S, const D: usize> =
+    (Springs<S>, Vec<AnchorSpring<S, D>>, Gravity<S, D>, Drag<S>, Elements<S, D>, Penalties<S, D>);
 
 /// A scenario's finite elements, each with its [`StiffnessCache`] slot.
 pub type Elements<S, const D: usize> = FiniteElements<S, D, Vec<Simplex<S, D>>, Vec<StiffnessCache<S, D>>>;
@@ -345,8 +347,8 @@ pub fn build<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Built<S, 
     }
     let (gravity, drag) = uniform::<S, D>(scenario)?;
     let elements = finite_elements::<S, D>(scenario, &specs, lattice.as_ref())?;
-    let system =
-        new_system(scenario, &particles, (Springs::new(springs), anchors, gravity, drag, elements), lattice.as_ref())?;
+    let forces = (Springs::new(springs), anchors, gravity, drag, elements, penalties::<S, D>(scenario)?);
+    let system = new_system(scenario, &particles, forces, lattice.as_ref())?;
     Ok((system, lattice))
 }
 
@@ -358,8 +360,8 @@ pub type GridForces<S, const D: usize> = (GridSprings<S>, Gravity<S, D>, Drag<S>
 pub type BuiltGrid<S, const D: usize> = (DynSystem<S, GridForces<S, D>, D>, Option<Lattice>);
 
 /// The scenario's system on the lattice's own kernel ([`GridSprings`], whose Euler steps fuse
-/// the force with the update), when the lattice's springs are all the springs: no `[[spring]]`
-/// and no `[[anchor]]`. The same physics as [`build`]'s spring list; the sums run in another
+/// the force with the update), when the lattice's springs are all the springs: no `[[spring]]`,
+/// no `[[anchor]]` and no penalty `[[collider]]`. The same physics as [`build`]'s spring list; the sums run in another
 /// order, so floating-point results agree to rounding (in fixed point, to the rounding of the
 /// products). `None` for any other scenario.
 ///
@@ -369,7 +371,13 @@ pub type BuiltGrid<S, const D: usize> = (DynSystem<S, GridForces<S, D>, D>, Opti
 /// configuration.
 pub fn build_grid<S: Scalar, const D: usize>(scenario: &Scenario) -> Result<Option<BuiltGrid<S, D>>, ScenarioError> {
     let Some(spec) = scenario.lattice.as_ref() else { return Ok(None) };
-    if !spec.springs || !scenario.springs.is_empty() || !scenario.anchors.is_empty() || scenario.material.is_some() {
+    let penalty = scenario.colliders.iter().any(|c| matches!(c.method, crate::scenario::ContactMethod::Penalty { .. }));
+    if !spec.springs
+        || !scenario.springs.is_empty()
+        || !scenario.anchors.is_empty()
+        || scenario.material.is_some()
+        || penalty
+    {
         return Ok(None);
     }
     let (particles, lattice, _) = particles::<S, D>(scenario)?;
@@ -462,7 +470,9 @@ pub fn check(scenario: &Scenario) -> Result<usize, ScenarioError> {
         type Output = Result<usize, ScenarioError>;
         fn run<S: Scalar, const D: usize>(self, scenario: &Scenario) -> Self::Output {
             time_step::<S>(scenario)?;
-            Ok(build::<S, D>(scenario)?.0.len())
+            let len = build::<S, D>(scenario)?.0.len();
+            crate::contact::contacts::<S, D>(scenario, len)?;
+            Ok(len)
         }
     }
     in_scalar(scenario, scenario.scalar, Check)

@@ -5,6 +5,7 @@
 pub mod advise;
 pub mod budget;
 pub mod build;
+pub mod contact;
 pub mod exit;
 pub mod integrators;
 pub mod lattice;

@@ -4,9 +4,10 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use motes::{DynSystem, Force, Integrator, Scalar, StepError};
+use motes::{Collide, DynSystem, Force, Integrator, Scalar, StepError};
 
 use crate::build::{self, InScalar, config, library, vector};
+use crate::contact;
 use crate::integrators::{self, Task};
 use crate::lattice::Lattice;
 use crate::output::{FrameRef, OutputError, Outputs, Plan};
@@ -169,6 +170,10 @@ impl<S: Scalar, const D: usize> Task<S, D> for Stepper<'_, '_, S, D> {
     fn run<I: Integrator<S, D>, W: Integrator<f64, D> + Default>(mut self, integrator: I) -> Self::Output {
         (self.control.events)(Event::Building);
         self.warn_inexact_dt();
+        let particles = build::all_particles(self.scenario).0.len();
+        // Every run steps through the contact wrapper, which does nothing without contacts: one
+        // step loop per scheme, not two.
+        let integrator = Collide::new(integrator, contact::contacts::<S, D>(self.scenario, particles)?);
         // Only the Euler schemes, whose steps the lattice's kernel fuses with its force, and
         // only in 2D and 3D (a lattice has two axes): every step loop compiled for a second
         // force type costs build time.

@@ -1144,3 +1144,116 @@ fn obj_sheets_run_and_mesh_mistakes_are_named() {
         .code(2)
         .stderr(predicate::str::contains("plate.msh: line 2: Gmsh format version 2.2: only version 4.1 ASCII is read"));
 }
+
+/// The shipped contact scenarios through `motes run`, against their closed forms: the ball's
+/// apexes are `0.8^2k` of the drop height within 1 %, the block stops at `v0^2 / (2 mu g)`
+/// within 2 % and stays, and the 500 poured particles end inside the box, none inside another
+/// by more than 5 % of a diameter.
+#[test]
+fn contact_scenarios_match_their_closed_forms() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, extra: &[&str]| {
+        let csv = dir.path().join(format!("{name}.csv"));
+        motes().args(["run", "--quiet", "--csv"]).arg(&csv).args(extra).arg(scenario(name)).assert().success();
+        csv_rows(&csv)
+    };
+    let column = |rows: &[Vec<String>], c: usize| rows.iter().map(|r| r[c].parse::<f64>().unwrap()).collect::<Vec<_>>();
+    let ball = run("bouncing-ball", &["--set", "simulation.output_every=1"]);
+    let (y, vy) = (column(&ball, 4), column(&ball, 6));
+    let mut apexes = Vec::new();
+    for k in 1..y.len() - 1 {
+        if vy[k] > 0.0 && vy[k + 1] <= 0.0 {
+            apexes.push(y[k].max(y[k + 1]));
+        }
+    }
+    assert!(apexes.len() >= 4, "{apexes:?}");
+    for (k, apex) in apexes.iter().take(4).enumerate() {
+        let expected = 0.64_f64.powi(k as i32 + 1);
+        assert!((apex - expected).abs() <= 0.01 * expected, "bounce {k}: apex {apex}, expected {expected}");
+    }
+    assert!(y.iter().all(|&h| h >= 0.0));
+    let block = run("sliding-block", &[]);
+    let x = column(&block, 3);
+    let expected = 4.0 / (2.0 * 0.4 * 9.81);
+    let stop = x[x.len() - 1];
+    assert!((stop - expected).abs() <= 0.02 * expected, "stopped at {stop}, expected {expected}");
+    assert_eq!(x[x.len() - 1], x[x.len() - 20], "creeps after stopping");
+    let pile = run("particles-in-box", &[]);
+    let last = pile.last().unwrap()[0].clone();
+    let points: Vec<[f64; 2]> =
+        pile.iter().filter(|r| r[0] == last).map(|r| [r[3].parse().unwrap(), r[4].parse().unwrap()]).collect();
+    assert_eq!(points.len(), 500);
+    for p in &points {
+        assert!((-0.28..=1.38).contains(&p[0]) && (-0.98..=2.98).contains(&p[1]), "{p:?} outside the box");
+    }
+    let mut worst: f64 = 0.0;
+    for (i, a) in points.iter().enumerate() {
+        for b in &points[i + 1..] {
+            worst = worst.max(0.04 - ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt());
+        }
+    }
+    assert!(worst <= 0.05 * 0.04, "overlap {worst}");
+}
+
+/// Contact sections' mistakes are named by field and line.
+#[test]
+fn contact_mistakes_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = "[simulation]\nscalar = \"f64\"\ndimensions = 2\nintegrator = \"symplectic-euler\"\ndt = 0.01\nsteps = 10\n\n[[particle]]\nposition = [0.0, 1.0]\nmass = 1.0\n\n[[collider]]\n";
+    let cases = [
+        (
+            "shape = \"plane\"\npoint = [0.0, 0.0]\n",
+            "line 12: collider[0].normal: missing: a plane needs its outward normal",
+        ),
+        (
+            "shape = \"cone\"\npoint = [0.0, 0.0]\n",
+            "line 13: collider[0].shape: unknown value \"cone\"; expected one of plane, sphere, box",
+        ),
+        (
+            "shape = \"plane\"\npoint = [0.0, 0.0]\nnormal = [0.0, 0.0]\n",
+            "line 15: collider[0].normal: must not be zero",
+        ),
+        (
+            "shape = \"sphere\"\npoint = [0.0, 0.0]\nradius = 1.0\nnormal = [0.0, 1.0]\n",
+            "line 16: collider[0].normal: only for shape = \"plane\"",
+        ),
+        (
+            "shape = \"box\"\npoint = [0.0, 0.0]\nmax = [1.0, -1.0]\n",
+            "line 15: collider[0].max: coordinate 1 (-1) is below the min corner's (point: 0)",
+        ),
+        (
+            "shape = \"plane\"\npoint = [0.0, 0.0]\nnormal = [0.0, 1.0]\nrestitution = 1.5\n",
+            "line 16: collider[0].restitution: must be between 0 and 1 (got 1.5)",
+        ),
+        (
+            "shape = \"plane\"\npoint = [0.0, 0.0]\nnormal = [0.0, 1.0]\nmethod = \"penalty\"\nfriction = 0.2\n",
+            "line 17: collider[0].friction: only for method = \"projection\"",
+        ),
+        (
+            "shape = \"plane\"\npoint = [0.0, 0.0]\nnormal = [0.0, 1.0]\nmethod = \"penalty\"\n",
+            "line 12: collider[0].stiffness: missing: a penalty collider needs a stiffness",
+        ),
+        (
+            "shape = \"plane\"\npoint = [0.0, 0.0]\nnormal = [0.0, 1.0]\nparticles = [0, 4]\n",
+            "line 16: collider[0].particles[1]: particle index 4 out of range",
+        ),
+        (
+            "shape = \"plane\"\npoint = [0.0, 0.0]\nnormal = [0.0, 1.0]\n\n[collisions]\nradius = -0.1\n",
+            "line 18: collisions.radius: must be greater than zero (got -0.1)",
+        ),
+    ];
+    for (i, (tail, message)) in cases.iter().enumerate() {
+        let file = write(dir.path(), &format!("c{i}.toml"), &format!("{base}{tail}"));
+        motes().arg("check").arg(&file).assert().code(2).stderr(predicate::str::contains(*message));
+    }
+    // Q16.16 cannot hold a collider point of 1e6.
+    let far =
+        format!("{base}shape = \"plane\"\npoint = [0.0, 1e6]\nnormal = [0.0, 1.0]\n").replace("\"f64\"", "\"q16.16\"");
+    let file = write(dir.path(), "far.toml", &far);
+    motes()
+        .arg("check")
+        .arg(&file)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("collider[0].point: 1000000 cannot be represented in q16.16"));
+}

@@ -4,7 +4,7 @@
 //! arbitrary bytes, so that `cargo test` checks them on every run.
 
 use motes_testkit::by_dimension;
-use motes_testkit::fuzz::step;
+use motes_testkit::fuzz::{contact, step};
 
 use fixed::types::{I8F24, I16F16};
 use proptest::prelude::*;
@@ -32,6 +32,12 @@ fn replay(target: &str, data: &[u8]) {
             1 => differential::<1>(u),
             2 => differential::<2>(u),
             _ => differential::<3>(u),
+        }),
+        "contact" => run(data, |u| match (u.int_in_range(2..=3u8)?, u.arbitrary::<bool>()?) {
+            (2, false) => contact::contact_steps::<f32, 2>(u),
+            (2, true) => contact::contact_steps::<I16F16, 2>(u),
+            (_, false) => contact::contact_steps::<f32, 3>(u),
+            (_, true) => contact::contact_steps::<I16F16, 3>(u),
         }),
         "scenario" => {} // replayed by cli/tests/fuzz_scenario.rs (needs the host tool)
         other => panic!("unknown fuzz target {other}"),
@@ -77,6 +83,11 @@ proptest! {
     #[test]
     fn energy_invariants(data in prop::collection::vec(any::<u8>(), 0..1024)) {
         replay("energy", &data);
+    }
+
+    #[test]
+    fn contact_invariants(data in prop::collection::vec(any::<u8>(), 0..2048)) {
+        replay("contact", &data);
     }
 
     #[test]

@@ -294,4 +294,81 @@ pub struct Scenario {
     pub elements: Vec<Vec<usize>>,
     /// The mesh file the first particles and elements were read from.
     pub mesh: Option<MeshSpec>,
+    /// Colliders (`[[collider]]`).
+    pub colliders: Vec<ColliderSpec>,
+    /// Particle-particle collisions (`[collisions]`).
+    pub collisions: Option<CollisionsSpec>,
+}
+
+/// A collider's shape.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ShapeSpec {
+    /// The half-space on the normal's side of the plane through `point`.
+    Plane {
+        /// A point of the plane.
+        point: Vec<f64>,
+        /// Its outward normal (any length but zero).
+        normal: Vec<f64>,
+    },
+    /// A sphere (circle in 2D).
+    Sphere {
+        /// Centre.
+        centre: Vec<f64>,
+        /// Radius.
+        radius: f64,
+        /// Particles are kept inside (a container) or outside (an obstacle).
+        inside: bool,
+    },
+    /// An axis-aligned box.
+    Box {
+        /// Minimum corner.
+        min: Vec<f64>,
+        /// Maximum corner.
+        max: Vec<f64>,
+        /// Particles are kept inside (a container) or outside (an obstacle).
+        inside: bool,
+    },
+}
+
+/// How a collider acts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ContactMethod {
+    /// Moved back to the surface after each step, with restitution and friction.
+    Projection {
+        /// Restitution `e` in [0, 1].
+        restitution: f64,
+        /// Friction coefficient `mu`.
+        friction: f64,
+    },
+    /// A penalty spring to the surface.
+    Penalty {
+        /// Stiffness `k`.
+        stiffness: f64,
+        /// Damping along the normal.
+        damping: f64,
+    },
+}
+
+/// A validated `[[collider]]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColliderSpec {
+    /// Shape and where it is.
+    pub shape: ShapeSpec,
+    /// Contact method.
+    pub method: ContactMethod,
+    /// Only these particles collide (`None`: all).
+    pub particles: Option<Vec<usize>>,
+}
+
+/// A validated `[collisions]`: particles of one radius colliding with each other.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CollisionsSpec {
+    /// Particle radius.
+    pub radius: f64,
+    /// Restitution `e` in [0, 1].
+    pub restitution: f64,
+    /// Friction coefficient `mu`.
+    pub friction: f64,
+    /// Passes over the pairs per step.
+    pub passes: u32,
 }

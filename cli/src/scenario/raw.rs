@@ -21,6 +21,35 @@ pub(super) struct RawScenario {
     #[serde(default)]
     pub(super) element: Vec<Spanned<RawElement>>,
     pub(super) mesh: Option<Spanned<RawMesh>>,
+    #[serde(default)]
+    pub(super) collider: Vec<Spanned<RawCollider>>,
+    pub(super) collisions: Option<Spanned<RawCollisions>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawCollider {
+    pub(super) shape: Spanned<String>,
+    pub(super) point: Spanned<Vec<f64>>,
+    pub(super) normal: Option<Spanned<Vec<f64>>>,
+    pub(super) radius: Option<Spanned<f64>>,
+    pub(super) max: Option<Spanned<Vec<f64>>>,
+    pub(super) inside: Option<Spanned<bool>>,
+    pub(super) method: Option<Spanned<String>>,
+    pub(super) restitution: Option<Spanned<f64>>,
+    pub(super) friction: Option<Spanned<f64>>,
+    pub(super) stiffness: Option<Spanned<f64>>,
+    pub(super) damping: Option<Spanned<f64>>,
+    pub(super) particles: Option<Spanned<Vec<i64>>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawCollisions {
+    pub(super) radius: Spanned<f64>,
+    pub(super) restitution: Option<Spanned<f64>>,
+    pub(super) friction: Option<Spanned<f64>>,
+    pub(super) passes: Option<Spanned<i64>>,
 }
 
 #[derive(Deserialize, Debug)]

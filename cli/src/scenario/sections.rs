@@ -5,13 +5,13 @@ use toml::Spanned;
 
 use super::overrides::parse_error;
 use super::raw::{
-    RawAnchor, RawElement, RawLattice, RawMaterial, RawMesh, RawParticle, RawPlot, RawScenario, RawSimulation,
-    RawSpring,
+    RawAnchor, RawCollider, RawCollisions, RawElement, RawLattice, RawMaterial, RawMesh, RawParticle, RawPlot,
+    RawScenario, RawSimulation, RawSpring,
 };
 use super::source::Source;
 use super::{
-    AnchorSpec, Faces, LatticeElements, LatticeSpec, MaterialSpec, MeshSpec, Motion, ParticleSpec, Pinned, ReadFile,
-    ScalarKind, Scenario, ScenarioError, SpringSpec,
+    AnchorSpec, ColliderSpec, CollisionsSpec, ContactMethod, Faces, LatticeElements, LatticeSpec, MaterialSpec,
+    MeshSpec, Motion, ParticleSpec, Pinned, ReadFile, ScalarKind, Scenario, ScenarioError, ShapeSpec, SpringSpec,
 };
 use crate::meshfile::{self, Format, MeshFile};
 
@@ -84,7 +84,146 @@ pub fn parse_reading(text: &str, default_name: &str, read: ReadFile<'_>) -> Resu
         material,
         elements,
         mesh,
+        colliders: colliders(&src, &index, &raw.collider, dims)?,
+        collisions: raw.collisions.as_ref().map(|c| collisions(&src, c)).transpose()?,
         ..sim
+    })
+}
+
+/// `[[collider]]`.
+fn colliders(
+    src: &Source<'_>,
+    index: &Indexer<'_, '_>,
+    raw: &[Spanned<RawCollider>],
+    dims: usize,
+) -> Result<Vec<ColliderSpec>, ScenarioError> {
+    #[derive(Clone, Copy, PartialEq)]
+    enum Kind {
+        Plane,
+        Sphere,
+        Box,
+    }
+    let mut out = Vec::with_capacity(raw.len());
+    for (i, spanned) in raw.iter().enumerate() {
+        let f = |name: &str| format!("collider[{i}].{name}");
+        let c = spanned.get_ref();
+        let kind =
+            src.choice(&c.shape, &f("shape"), &[("plane", Kind::Plane), ("sphere", Kind::Sphere), ("box", Kind::Box)])?;
+        // A field the shape or method does not use is an error, not silently ignored.
+        let unused = |present: bool, span: Option<std::ops::Range<usize>>, name: &str, only: &str| {
+            if present { src.err(span.unwrap_or(spanned.span()), f(name), format!("only for {only}")) } else { Ok(()) }
+        };
+        let required = |name: &str, what: &str| ScenarioError {
+            line: Some(src.line(spanned.span().start)),
+            field: Some(f(name)),
+            message: format!("missing: {what}"),
+        };
+        unused(
+            kind != Kind::Plane && c.normal.is_some(),
+            c.normal.as_ref().map(Spanned::span),
+            "normal",
+            "shape = \"plane\"",
+        )?;
+        unused(
+            kind != Kind::Sphere && c.radius.is_some(),
+            c.radius.as_ref().map(Spanned::span),
+            "radius",
+            "shape = \"sphere\"",
+        )?;
+        unused(kind != Kind::Box && c.max.is_some(), c.max.as_ref().map(Spanned::span), "max", "shape = \"box\"")?;
+        unused(
+            kind == Kind::Plane && c.inside.is_some(),
+            c.inside.as_ref().map(Spanned::span),
+            "inside",
+            "spheres and boxes",
+        )?;
+        let point = src.vector(&c.point, &f("point"), dims)?;
+        let inside = c.inside.as_ref().is_some_and(|b| *b.get_ref());
+        let shape = match kind {
+            Kind::Plane => {
+                let Some(n) = &c.normal else { return Err(required("normal", "a plane needs its outward normal")) };
+                let normal = src.vector(n, &f("normal"), dims)?;
+                if normal.iter().all(|x| *x == 0.0) {
+                    return src.err(n.span(), f("normal"), "must not be zero");
+                }
+                ShapeSpec::Plane { point, normal }
+            }
+            Kind::Sphere => {
+                let Some(r) = &c.radius else { return Err(required("radius", "a sphere needs a radius")) };
+                ShapeSpec::Sphere { centre: point, radius: src.positive(r, &f("radius"))?, inside }
+            }
+            Kind::Box => {
+                let Some(m) = &c.max else { return Err(required("max", "a box needs its max corner")) };
+                let max = src.vector(m, &f("max"), dims)?;
+                if let Some(k) = (0..dims).find(|&k| point[k] > max[k]) {
+                    return src.err(
+                        m.span(),
+                        f("max"),
+                        format!("coordinate {k} ({}) is below the min corner's (point: {})", max[k], point[k]),
+                    );
+                }
+                ShapeSpec::Box { min: point, max, inside }
+            }
+        };
+        let penalty = match &c.method {
+            Some(m) => src.choice(m, &f("method"), &[("projection", false), ("penalty", true)])?,
+            None => false,
+        };
+        let (projection_only, penalty_only) = ("method = \"projection\"", "method = \"penalty\"");
+        unused(
+            penalty && c.restitution.is_some(),
+            c.restitution.as_ref().map(Spanned::span),
+            "restitution",
+            projection_only,
+        )?;
+        unused(penalty && c.friction.is_some(), c.friction.as_ref().map(Spanned::span), "friction", projection_only)?;
+        unused(!penalty && c.stiffness.is_some(), c.stiffness.as_ref().map(Spanned::span), "stiffness", penalty_only)?;
+        unused(!penalty && c.damping.is_some(), c.damping.as_ref().map(Spanned::span), "damping", penalty_only)?;
+        let opt = |v: &Option<Spanned<f64>>, name: &str| v.as_ref().map_or(Ok(0.0), |v| src.non_negative(v, &f(name)));
+        let method = if penalty {
+            let Some(k) = &c.stiffness else {
+                return Err(required("stiffness", "a penalty collider needs a stiffness"));
+            };
+            ContactMethod::Penalty {
+                stiffness: src.non_negative(k, &f("stiffness"))?,
+                damping: opt(&c.damping, "damping")?,
+            }
+        } else {
+            let restitution = opt(&c.restitution, "restitution")?;
+            if restitution > 1.0 {
+                let span = c.restitution.as_ref().map_or(spanned.span(), Spanned::span);
+                return src.err(span, f("restitution"), format!("must be between 0 and 1 (got {restitution})"));
+            }
+            ContactMethod::Projection { restitution, friction: opt(&c.friction, "friction")? }
+        };
+        let particles = match &c.particles {
+            Some(list) => {
+                let mut ids = Vec::with_capacity(list.get_ref().len());
+                for (k, p) in list.get_ref().iter().enumerate() {
+                    ids.push(index.index(&Spanned::new(list.span(), *p), f(&format!("particles[{k}]")))?);
+                }
+                Some(ids)
+            }
+            None => None,
+        };
+        out.push(ColliderSpec { shape, method, particles });
+    }
+    Ok(out)
+}
+
+/// `[collisions]`.
+fn collisions(src: &Source<'_>, raw: &Spanned<RawCollisions>) -> Result<CollisionsSpec, ScenarioError> {
+    let c = raw.get_ref();
+    let restitution = c.restitution.as_ref().map_or(Ok(0.0), |v| src.non_negative(v, "collisions.restitution"))?;
+    if restitution > 1.0 {
+        let span = c.restitution.as_ref().map_or(raw.span(), Spanned::span);
+        return src.err(span, "collisions.restitution", format!("must be between 0 and 1 (got {restitution})"));
+    }
+    Ok(CollisionsSpec {
+        radius: src.positive(&c.radius, "collisions.radius")?,
+        restitution,
+        friction: c.friction.as_ref().map_or(Ok(0.0), |v| src.non_negative(v, "collisions.friction"))?,
+        passes: c.passes.as_ref().map_or(Ok(1), |p| src.count(p, "collisions.passes", 1, 100))? as u32,
     })
 }
 
@@ -268,6 +407,8 @@ fn simulation(src: &Source<'_>, raw: &Spanned<RawSimulation>, default_name: &str
         material: None,
         elements: Vec::new(),
         mesh: None,
+        colliders: Vec::new(),
+        collisions: None,
     })
 }
 
