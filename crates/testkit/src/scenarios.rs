@@ -225,6 +225,45 @@ pub fn membrane_run<S: RawBits>() -> Result<u32, StepError> {
     membrane(|x: &[[S; 2]], v: &[[S; 2]]| digest(x, v))
 }
 
+/// Particles poured into the box: side (particles) of the square block they start in.
+pub const BOX_SIDE: usize = 8;
+/// Particles in the box.
+pub const BOX_PARTICLES: usize = BOX_SIDE * BOX_SIDE;
+/// Steps of the box scenario.
+pub const BOX_STEPS: usize = 256;
+
+/// 64 particles of radius 1/32, an 8 x 8 block at spacing 3/32 above the floor of the box
+/// [0, 1] x [0, 2], each with a small sideways velocity so that the columns mix, fall under
+/// gravity and pile up: symplectic Euler at 2^-9 s through [`Collide`](motes::Collide), the
+/// particles colliding with each other (restitution 1/2, friction 1/4, a spatial hash of 64
+/// buckets) and then with the walls (restitution 1/2, friction 1/4; offset by the radius).
+/// Every constant is exact in f32 and Q16.16.
+#[inline(never)]
+pub fn particles_in_box<S: RawBits>() -> Result<u32, StepError> {
+    use motes::{Collide, Collider, Gravity, ParticleCollisions, ProjectionContact, Side, SymplecticEuler};
+    let bad = |_| StepError::InvalidTimeStep;
+    let particle = Particle::pinned([S::ZERO; 2], [S::ZERO; 2]).map_err(bad)?;
+    let mut particles = [particle; BOX_PARTICLES];
+    for (k, p) in particles.iter_mut().enumerate() {
+        let (i, j) = ((k % BOX_SIDE) as f64, (k / BOX_SIDE) as f64);
+        let x = [s(0.125 + 3.0 / 32.0 * i), s(0.5 + 3.0 / 32.0 * j)];
+        let v = [s((((k * 7) % 5) as f64 - 2.0) / 8.0), S::ZERO];
+        *p = Particle::free(x, v, s(1.0 / 64.0)).map_err(bad)?;
+    }
+    let gravity = Gravity::new([S::ZERO, s(-9.75)]).map_err(bad)?;
+    let mut built: Result<System<S, Gravity<S, 2>, BOX_PARTICLES, 2, 3>, _> = System::with_buffers(&particles, gravity);
+    let Ok(sys) = &mut built else { return Err(StepError::InvalidTimeStep) };
+    let r = s::<S>(1.0 / 32.0);
+    let walls = Collider::aabb([r, r], [S::ONE - r, s(2.0)], Side::Inside).map_err(bad)?;
+    let walls = ProjectionContact::new(walls, s(0.5), s(0.25)).map_err(bad)?;
+    let pairs = ParticleCollisions::new(r, s(0.5), s(0.25), [0_u64; BOX_PARTICLES], [0_u32; BOX_PARTICLES]).map_err(bad)?;
+    let mut integrator = Collide::new(SymplecticEuler, (pairs, walls));
+    for _ in 0..BOX_STEPS {
+        sys.step(&mut integrator, s(1.0 / 512.0))?;
+    }
+    Ok(digest(sys.positions(), sys.velocities()))
+}
+
 /// Runs every scenario, reporting `(name, digest or error)`; with `LARGE` also the one that
 /// needs more RAM than a 16 KiB board has.
 pub fn all<const LARGE: bool>(report: &mut dyn FnMut(&str, Result<u32, StepError>)) {
@@ -242,4 +281,6 @@ pub fn all<const LARGE: bool>(report: &mut dyn FnMut(&str, Result<u32, StepError
         report("lattice-q16.16-midpoint", lattice_run::<I16F16, _, 3>(Midpoint));
     }
     report("membrane-q16.16-backward-euler", membrane_run::<I16F16>());
+    report("particles-f32-symplectic-euler", particles_in_box::<f32>());
+    report("particles-q16.16-symplectic-euler", particles_in_box::<I16F16>());
 }
