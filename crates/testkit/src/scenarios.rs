@@ -256,7 +256,8 @@ pub fn particles_in_box<S: RawBits>() -> Result<u32, StepError> {
     let r = s::<S>(1.0 / 32.0);
     let walls = Collider::aabb([r, r], [S::ONE - r, s(2.0)], Side::Inside).map_err(bad)?;
     let walls = ProjectionContact::new(walls, s(0.5), s(0.25)).map_err(bad)?;
-    let pairs = ParticleCollisions::new(r, s(0.5), s(0.25), [0_u64; BOX_PARTICLES], [0_u32; BOX_PARTICLES]).map_err(bad)?;
+    let pairs =
+        ParticleCollisions::new(r, s(0.5), s(0.25), [0_u64; BOX_PARTICLES], [0_u32; BOX_PARTICLES]).map_err(bad)?;
     let mut integrator = Collide::new(SymplecticEuler, (pairs, walls));
     for _ in 0..BOX_STEPS {
         sys.step(&mut integrator, s(1.0 / 512.0))?;
