@@ -29,8 +29,9 @@ fn collider<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result<Optio
 
 /// The invariants: no panic; a failed step is a typed error (never `NonFinite` in fixed point)
 /// and leaves the state bitwise unchanged; after a successful one the state is finite and no
-/// free particle is inside the collider by more than the rounding of its projection (8 units
-/// in the last place of the largest coordinate involved).
+/// free particle is inside the collider by more than the rounding of its projection and of the
+/// check's own distance: each is a nested scaled hypotenuse (a sphere's `|x - c|`), which rounds
+/// to about `4 D` units of `eps` times the largest coordinate, so `8 D eps` times it in all.
 pub fn contact_steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Result<()> {
     let Some(mut sys) = arbitrary_system::<S, D>(u)? else { return Ok(()) };
     let Some(shape) = collider::<S, D>(u)? else { return Ok(()) };
@@ -107,7 +108,7 @@ fn check_outside<S: Scalar, const D: usize>(sys: &Sys<S, D>, shape: &Collider<S,
         }
         if let Ok(Some(c)) = shape.contact(*x) {
             let scale = x.iter().chain(&c.point).map(|v| v.to_f64().abs()).fold(1.0, f64::max);
-            let tolerance = 8.0 * S::EPSILON.to_f64() * scale;
+            let tolerance = 8.0 * D as f64 * S::EPSILON.to_f64() * scale;
             assert!(c.depth.to_f64() <= tolerance, "particle {i} at {x:?} inside {shape:?} by {}", c.depth);
         }
     }
