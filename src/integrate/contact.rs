@@ -393,11 +393,12 @@ impl<S: Scalar, const D: usize, I: Integrator<S, D>, R: Response<S, D>> Integrat
         let available = scratch.len().checked_div(n).unwrap_or(Self::SCRATCH);
         let short = StepError::ScratchTooSmall { needed: Self::SCRATCH, available };
         let (copy, rest) = scratch.split_at_mut_checked(n.saturating_mul(2)).ok_or(short)?;
+        if velocity.len() != n {
+            return Err(StepError::ParticleOutOfRange { particle: n.min(velocity.len()) });
+        }
         let (x, v) = copy.split_at_mut(n);
-        // Element by element (not `copy_from_slice`): a workspace whose velocities are not `n`
-        // long is the inner integrator's error to report, never a panic here.
-        x.iter_mut().zip(position.iter()).for_each(|(to, from)| *to = *from);
-        v.iter_mut().zip(velocity.iter()).for_each(|(to, from)| *to = *from);
+        x.copy_from_slice(position);
+        v.copy_from_slice(velocity);
         let inner = Workspace { position: x, velocity: v, mass, inv_mass, scratch: rest };
         self.integrator.step(inner, forces, dt).map_err(|error| match error {
             StepError::ScratchTooSmall { .. } => short,
