@@ -1,6 +1,6 @@
 //! Collider shapes (planes, spheres, axis-aligned boxes) and where a particle touches them.
 
-use crate::vector::{add_scaled, dot, scale, sub};
+use crate::vector::{add, add_scaled, direction, divide, dot, scale, sub};
 use crate::{ConfigError, Parameter, Scalar, StepError};
 
 /// Which side of a closed shape particles are kept on.
@@ -203,12 +203,16 @@ fn finite<S: Scalar, const D: usize>(p: &[S; D]) -> Result<(), ConfigError> {
 fn geometry<S: Scalar, const D: usize>(shape: Shape<S, D>, x: [S; D]) -> Option<Option<Contact<S, D>>> {
     match shape {
         Shape::Plane { point, normal } => {
-            let distance = dot(sub(x, point)?, normal)?;
+            let offset = sub(x, point)?;
+            let distance = dot(offset, normal)?;
             if distance >= S::ZERO {
                 return Some(None);
             }
             let depth = distance.checked_neg()?;
-            Some(Some(Contact { point: add_scaled(x, depth, normal)?, normal, depth }))
+            // The plane's point plus the offset's tangential part: exact along an axis normal,
+            // and rounded to the offset's scale, not to that of `x` far from the origin.
+            let surface = add(point, add_scaled(offset, depth, normal)?)?;
+            Some(Some(Contact { point: surface, normal, depth }))
         }
         Shape::Sphere { centre, radius, keep } => {
             let offset = sub(x, centre)?;
@@ -222,15 +226,7 @@ fn geometry<S: Scalar, const D: usize>(shape: Shape<S, D>, x: [S; D]) -> Option<
             }
             // The unit vector from the centre towards the particle (along the first axis for
             // a particle at the centre, which only an obstacle can have).
-            let outward = if distance == S::ZERO {
-                core::array::from_fn(|i| if i == 0 { S::ONE } else { S::ZERO })
-            } else {
-                let mut u = offset;
-                for c in &mut u {
-                    *c = c.checked_div(distance)?;
-                }
-                u
-            };
+            let outward = direction(offset, distance)?;
             let point = add_scaled(centre, radius, outward)?;
             let normal = match keep {
                 Side::Inside => scale(S::ZERO.checked_sub(S::ONE)?, outward)?,
@@ -255,11 +251,7 @@ fn geometry<S: Scalar, const D: usize>(shape: Shape<S, D>, x: [S; D]) -> Option<
             if depth == S::ZERO {
                 return Some(None);
             }
-            let mut normal = gap;
-            for c in &mut normal {
-                *c = c.checked_div(depth)?;
-            }
-            Some(Some(Contact { point, normal, depth }))
+            Some(Some(Contact { point, normal: divide(gap, depth)?, depth }))
         }
         Shape::Box { min, max, keep: Side::Outside } => {
             // Inside the box (strictly) on every axis, else no contact.

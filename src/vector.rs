@@ -41,6 +41,24 @@ pub(crate) fn scale<S: Scalar, const D: usize>(s: S, a: [S; D]) -> Option<[S; D]
     Some(out)
 }
 
+/// `a / s`, component by component.
+pub(crate) fn divide<S: Scalar, const D: usize>(a: [S; D], s: S) -> Option<[S; D]> {
+    let mut out = a;
+    for o in &mut out {
+        *o = o.checked_div(s)?;
+    }
+    Some(out)
+}
+
+/// The unit vector along `a` given its length, or the first axis when the length is zero.
+pub(crate) fn direction<S: Scalar, const D: usize>(a: [S; D], length: S) -> Option<[S; D]> {
+    if length == S::ZERO {
+        Some(core::array::from_fn(|i| if i == 0 { S::ONE } else { S::ZERO }))
+    } else {
+        divide(a, length)
+    }
+}
+
 /// `a + s * b`.
 #[inline(always)]
 pub(crate) fn add_scaled<S: Scalar, const D: usize>(a: [S; D], s: S, b: [S; D]) -> Option<[S; D]> {

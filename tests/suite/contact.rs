@@ -282,6 +282,24 @@ fn no_particle_ends_inside_a_collider() {
     check(&shapes3, 2);
 }
 
+/// A particle that arrives at a plane from far away (the fuzz target's find: f32, a plane
+/// through `[2.56, 2.67]` of normal `[1, 0]`, a particle 2.4e8 beyond it after the step) is
+/// put back onto the plane to the rounding of where it lands, not of where it was: along an
+/// axis normal the surface point is exact, and whichever way it leaves, it is not inside.
+#[test]
+fn a_particle_from_far_away_lands_on_the_plane() {
+    let plane = Collider::plane([2.56_f32, 2.67], [1.0, 0.0]).unwrap();
+    let c = plane.contact([-2.4e8, 92_199.375]).unwrap().unwrap();
+    assert_eq!(c.point, [2.56, 92_199.375]);
+    for vx in [1.3e9_f32, -2.7e7] {
+        let mut response = ProjectionContact::new(plane, 0.06, 0.85).unwrap();
+        let (mut x, mut v) = ([[-2.4e8_f32, 92_199.375]], [[vx, -499_483.1]]);
+        response.respond(&[[8_413_628.0, -3849.07]], &mut x, &mut v, &[1.0 / 2.46]).unwrap();
+        assert!(x[0][0] >= 2.56, "left at {:?} (v_x {vx})", x[0]);
+        assert!(plane.contact(x[0]).unwrap().is_none(), "inside at {:?} (v_x {vx})", x[0]);
+    }
+}
+
 /// A 5 x 5 sheet of springs dropped flat onto a penalty ground (k = 20, the seed's
 /// GroundCollision demos) and settled by backward Euler: every node rests at `m g / k` below
 /// the ground. Flat, the springs carry no vertical load, so the balance is per node; the
