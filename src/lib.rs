@@ -137,8 +137,8 @@ pub use force::{
 };
 pub use integrate::{
     BackwardEuler, Collide, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState,
-    ParticleCollisions, ProjectionContact, Response, Rk4, Scheme, SolverSettings, SymplecticEuler, VelocityVerlet,
-    Workspace,
+    ParticleCollisions, ProjectionContact, Repeat, Response, Rk4, Scheme, SolverSettings, SymplecticEuler,
+    VelocityVerlet, Workspace,
 };
 pub use kernel::{BlockVisitor, EulerStep, GridSprings, Kernel, Pointwise, SpeedPath};
 pub use particle::Particle;

@@ -1,9 +1,7 @@
 //! A scenario's contacts: `[[collider]]`s (penalty forces, or projections after each step) and
 //! `[collisions]` between particles, in the run's scalar.
 
-use motes::{
-    Collider, ParticleCollisions, ParticleSet, PenaltyContact, ProjectionContact, Response, Scalar, Side, StepError,
-};
+use motes::{Collider, ParticleCollisions, ParticleSet, PenaltyContact, ProjectionContact, Repeat, Scalar, Side};
 
 use crate::build::{library, scalar, vector};
 use crate::scenario::{ColliderSpec, ContactMethod, Scenario, ScenarioError, ShapeSpec};
@@ -32,37 +30,14 @@ pub type Penalties<S, const D: usize> = Vec<PenaltyContact<S, D, Members>>;
 /// The particle-particle collisions, their broad phase in vectors sized for the system.
 pub type Collisions<S> = ParticleCollisions<S, Vec<u64>, Vec<u32>>;
 
-/// What a run does after each step: for each of `collisions.passes`, the projection colliders
-/// (in the scenario's order), then one pass of particle-particle collisions; and the colliders
-/// once more, so that walls have the last word and a pile's bottom layer is pushed up by the
-/// floor before it pushes the layers above.
-#[derive(Clone, Debug)]
-pub struct Contacts<S, const D: usize> {
-    /// The `method = "projection"` colliders.
-    pub colliders: Vec<ProjectionContact<S, D, Members>>,
-    /// `[collisions]`, one pass each time.
-    pub collisions: Option<Collisions<S>>,
-    /// Passes of colliders and collisions.
-    pub passes: u32,
-}
+/// What a run does after each step: `passes` times the projection colliders (in the
+/// scenario's order) then one pass of particle-particle collisions, and the colliders once
+/// more, so that walls have the last word and a pile's bottom layer is pushed up by the floor
+/// before it pushes the layers above. Without `[collisions]`, the colliders once.
+pub type Contacts<S, const D: usize> = (Repeat<(Walls<S, D>, Option<Collisions<S>>)>, Walls<S, D>);
 
-impl<S: Scalar, const D: usize> Response<S, D> for Contacts<S, D> {
-    fn respond(
-        &mut self,
-        previous: &[[S; D]],
-        position: &mut [[S; D]],
-        velocity: &mut [[S; D]],
-        inv_mass: &[S],
-    ) -> Result<(), StepError> {
-        if let Some(c) = &mut self.collisions {
-            for _ in 0..self.passes {
-                self.colliders.respond(previous, position, velocity, inv_mass)?;
-                c.respond(previous, position, velocity, inv_mass)?;
-            }
-        }
-        self.colliders.respond(previous, position, velocity, inv_mass)
-    }
-}
+/// The `method = "projection"` colliders.
+pub type Walls<S, const D: usize> = Vec<ProjectionContact<S, D, Members>>;
 
 /// The collider of a spec, in `S`.
 fn collider<S: Scalar, const D: usize>(spec: &ColliderSpec, field: &str) -> Result<Collider<S, D>, ScenarioError> {
@@ -145,6 +120,6 @@ pub fn contacts<S: Scalar, const D: usize>(
         }
         None => None,
     };
-    let passes = scenario.collisions.as_ref().map_or(1, |c| c.passes);
-    Ok(Contacts { colliders, collisions, passes })
+    let passes = scenario.collisions.as_ref().map_or(0, |c| c.passes);
+    Ok((Repeat::new((colliders.clone(), collisions), passes), colliders))
 }

@@ -24,7 +24,7 @@ use crate::{ConfigError, Parameter, Scalar, StepError};
 /// same point are separated along the first axis.
 ///
 /// One pass over the pairs can leave small overlaps in dense piles (resolving one pair may
-/// push into another); [`with_passes`](Self::with_passes) sets more.
+/// push into another); [`Repeat`](crate::Repeat) applies it, with the walls, more times.
 ///
 /// # Broad phase
 ///
@@ -83,7 +83,6 @@ pub struct ParticleCollisions<S, O, B> {
     radius: S,
     restitution: S,
     friction: S,
-    passes: u32,
     order: O,
     buckets: B,
 }
@@ -103,22 +102,11 @@ impl<S: Scalar, O: AsMut<[u64]>, B: AsMut<[u32]>> ParticleCollisions<S, O, B> {
         if !(radius.is_finite() && radius > S::ZERO) || radius.checked_add(radius).is_none() {
             return Err(bad_radius);
         }
-        let restitution = crate::vector::non_negative(restitution, Parameter::Restitution, None)?;
-        if restitution > S::ONE {
-            return Err(ConfigError::InvalidParameter { parameter: Parameter::Restitution, index: None });
-        }
-        let friction = crate::vector::non_negative(friction, Parameter::Friction, None)?;
+        let (restitution, friction) = super::contact::coefficients(restitution, friction)?;
         if buckets.as_mut().is_empty() {
             return Err(ConfigError::InvalidParameter { parameter: Parameter::Buckets, index: None });
         }
-        Ok(Self { radius, restitution, friction, passes: 1, order, buckets })
-    }
-
-    /// Sets the number of passes over the pairs per step (at least 1; 0 is taken as 1).
-    #[must_use]
-    pub fn with_passes(mut self, passes: u32) -> Self {
-        self.passes = passes.max(1);
-        self
+        Ok(Self { radius, restitution, friction, order, buckets })
     }
 
     /// Particle radius `r`.
@@ -226,10 +214,7 @@ impl<S: Scalar, const D: usize, O: AsMut<[u64]>, B: AsMut<[u32]>> Response<S, D>
             return Err(StepError::ParticleOutOfRange { particle: n.min(velocity.len()).min(inv_mass.len()) });
         }
         let inverse = 1.0 / (2.0 * self.radius.to_f64());
-        for _ in 0..self.passes {
-            self.pass(position, velocity, inv_mass, inverse)?;
-        }
-        Ok(())
+        self.pass(position, velocity, inv_mass, inverse)
     }
 }
 
@@ -247,8 +232,14 @@ fn next_offset<const D: usize>(offset: &mut [i32; D]) -> bool {
 
 /// The cell of side `1 / inverse` holding `x` (saturating at the `i32` range; NaN in cell 0).
 fn cell<S: Scalar, const D: usize>(x: &[S; D], inverse: f64) -> [i32; D] {
-    #[allow(clippy::cast_possible_truncation)]
-    x.map(|c| libm::floor(c.to_f64() * inverse) as i32)
+    x.map(|c| {
+        // floor, then saturated to i32 (NaN to 0), without a call to `libm::floor`: the
+        // truncation rounds towards zero, so a negative non-integer is one above its floor.
+        let scaled = c.to_f64() * inverse;
+        #[allow(clippy::cast_possible_truncation)]
+        let toward_zero = scaled as i32;
+        if f64::from(toward_zero) > scaled { toward_zero.saturating_sub(1) } else { toward_zero }
+    })
 }
 
 /// The hash of a cell's coordinates (Teschner et al. 2003).
@@ -265,7 +256,8 @@ fn hash<const D: usize>(cell: [i32; D]) -> u32 {
 
 /// The bucket of a hash among `len` buckets.
 fn bucket(hash: u32, len: usize) -> usize {
-    (hash as usize).checked_rem(len).unwrap_or(0)
+    // A mask for a power of two (no division, which Cortex-M0 does in software).
+    if len.is_power_of_two() { hash as usize & (len - 1) } else { (hash as usize).checked_rem(len).unwrap_or(0) }
 }
 
 /// How a pair is resolved: contact distance `2 r`, restitution, friction.
@@ -302,15 +294,7 @@ impl<S: Scalar> Rule<S> {
         if total == S::ZERO {
             return Ok(());
         }
-        let n = if distance == S::ZERO {
-            core::array::from_fn(|k| if k == 0 { S::ONE } else { S::ZERO })
-        } else {
-            let mut u = d;
-            for c in &mut u {
-                *c = c.checked_div(distance).ok_or(e)?;
-            }
-            u
-        };
+        let n = crate::vector::direction(d, distance).ok_or(e)?;
         let overlap = self.reach.checked_sub(distance).ok_or(e)?;
         let push_i = overlap.checked_mul(wi.checked_div(total).ok_or(e)?).ok_or(e)?;
         let push_j = overlap.checked_mul(wj.checked_div(total).ok_or(e)?).ok_or(e)?;

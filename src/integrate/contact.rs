@@ -1,15 +1,16 @@
 //! Contact by projection: after each step, penetrating particles are moved to the surface and
 //! their velocities answer with restitution and friction.
 
-use super::{Integrator, NextState, Scheme, Workspace, commit};
+use super::{Integrator, NextState, Scheme, Workspace, check_finite, commit};
 use crate::collider::{AllParticles, Collider, Contact, ParticleSet, for_each};
-use crate::vector::{add_scaled, dot, scale, sub};
+use crate::vector::{add_scaled, divide, dot, scale, sub};
 use crate::{ConfigError, Force, Parameter, Scalar, StepError};
 
 /// What happens to the state after a step: contacts resolved by projection. Implemented by
-/// [`ProjectionContact`] and by lists of responses (arrays, slices, `heapless::Vec`, `Vec`, and
-/// tuples of up to four, applied in order); [`Collide`] applies one after every step of an
-/// integrator.
+/// [`ProjectionContact`], [`ParticleCollisions`](crate::ParticleCollisions), [`Repeat`], by
+/// lists of responses (arrays, slices, `heapless::Vec`, `Vec`, and tuples of up to four,
+/// applied in order) and by `Option`s of them (`None` does nothing); [`Collide`] applies one
+/// after every step of an integrator.
 ///
 /// # Examples
 ///
@@ -122,14 +123,18 @@ impl<S: Scalar, const D: usize> ProjectionContact<S, D> {
     /// [`ConfigError::InvalidParameter`]: [`Parameter::Restitution`] if `e` is not in
     /// `[0, 1]`, [`Parameter::Friction`] if `mu` is negative or not finite.
     pub fn new(collider: Collider<S, D>, restitution: S, friction: S) -> Result<Self, ConfigError> {
-        let invalid = ConfigError::InvalidParameter { parameter: Parameter::Restitution, index: None };
-        let restitution = crate::vector::non_negative(restitution, Parameter::Restitution, None)?;
-        if restitution > S::ONE {
-            return Err(invalid);
-        }
-        let friction = crate::vector::non_negative(friction, Parameter::Friction, None)?;
+        let (restitution, friction) = coefficients(restitution, friction)?;
         Ok(Self { collider, restitution, friction, particles: AllParticles })
     }
+}
+
+/// Checks a restitution (in `[0, 1]`) and a friction coefficient (finite, not negative).
+pub(super) fn coefficients<S: Scalar>(restitution: S, friction: S) -> Result<(S, S), ConfigError> {
+    let restitution = crate::vector::non_negative(restitution, Parameter::Restitution, None)?;
+    if restitution > S::ONE {
+        return Err(ConfigError::InvalidParameter { parameter: Parameter::Restitution, index: None });
+    }
+    Ok((restitution, crate::vector::non_negative(friction, Parameter::Friction, None)?))
 }
 
 impl<S: Scalar, const D: usize, P: ParticleSet> ProjectionContact<S, D, P> {
@@ -163,13 +168,20 @@ impl<S: Scalar, const D: usize, P: ParticleSet> ProjectionContact<S, D, P> {
         self.friction
     }
 
+    /// `x`, or its surface point when it is inside: on a curved surface or in a corner a moved
+    /// point may be inside again, and a surface point found from a position far away is rounded
+    /// to that position's scale (found again from nearby, it is rounded to its own).
+    fn outside(&self, x: [S; D]) -> Option<[S; D]> {
+        Some(self.collider.contact(x).ok()?.map_or(x, |again| again.point))
+    }
+
     /// The position and velocity after contact of a particle that was at `before` at the start
     /// of the step and is now inside the collider (`contact`), moving at `v`.
     fn resolve(&self, before: [S; D], v: [S; D], contact: &Contact<S, D>) -> Option<([S; D], [S; D])> {
         let Contact { point, normal: n, depth } = *contact;
         let along = dot(v, n)?;
         if along >= S::ZERO {
-            return Some((point, v));
+            return Some((self.outside(point)?, v));
         }
         let tangential = sub(v, scale(along, n)?)?;
         // dv = -(1 + e) v_n >= 0, and the tangential speed it can take away.
@@ -182,18 +194,10 @@ impl<S: Scalar, const D: usize, P: ParticleSet> ProjectionContact<S, D, P> {
             let back = dot(sub(point, before)?, n)?.checked_add(rebound)?;
             ([S::ZERO; D], add_scaled(before, back, n)?)
         } else {
-            let mut unit = tangential;
-            for c in &mut unit {
-                *c = c.checked_div(speed)?;
-            }
+            let unit = divide(tangential, speed)?;
             (add_scaled(tangential, grip.checked_neg()?, unit)?, add_scaled(point, rebound, n)?)
         };
-        // On a curved surface, or in a corner, the moved point may be inside again: then the
-        // surface point itself.
-        let moved = match self.collider.contact(moved).ok()? {
-            Some(again) => again.point,
-            _ => moved,
-        };
+        let moved = self.outside(moved)?;
         let normal_speed = self.restitution.checked_mul(along)?.checked_neg()?;
         Some((moved, add_scaled(kept, normal_speed, n)?))
     }
@@ -294,6 +298,19 @@ impl<S: Scalar, const D: usize, R: Response<S, D>> Response<S, D> for alloc::vec
     }
 }
 
+/// No response when `None`.
+impl<S: Scalar, const D: usize, R: Response<S, D>> Response<S, D> for Option<R> {
+    fn respond(
+        &mut self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError> {
+        self.as_mut().map_or(Ok(()), |r| r.respond(previous, position, velocity, inv_mass))
+    }
+}
+
 impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>> Response<S, D> for (A, B) {
     fn respond(
         &mut self,
@@ -332,6 +349,69 @@ impl<S: Scalar, const D: usize, A: Response<S, D>, B: Response<S, D>, C: Respons
     ) -> Result<(), StepError> {
         (&mut self.0, &mut self.1, &mut self.2).respond(previous, position, velocity, inv_mass)?;
         self.3.respond(previous, position, velocity, inv_mass)
+    }
+}
+
+/// A [`Response`] applied `times` times a step: resolving one contact can create another (a
+/// pair pushed into a wall, a pile's layers pushed into each other), and each pass resolves
+/// what the one before left, as in Gauss-Seidel iteration.
+///
+/// # Examples
+///
+/// Two particles of radius 0.5, one pushed into a wall at 0 by the other: passes of (wall,
+/// pairs) converge to the wall and one diameter from it, the error halving each pass; the wall
+/// once more has the last word.
+///
+/// ```
+/// use motes::{Collider, ParticleCollisions, ProjectionContact, Repeat, Response};
+/// let wall = ProjectionContact::new(Collider::plane([0.0_f32], [1.0])?, 0.0, 0.0)?;
+/// let pairs = ParticleCollisions::new(0.5, 0.0, 0.0, [0_u64; 2], [0_u32; 2])?;
+/// let mut response = (Repeat::new((wall, pairs), 8), wall);
+/// let (mut x, mut v) = ([[-0.125_f32], [0.5]], [[0.0], [0.0]]);
+/// response.respond(&x.clone(), &mut x, &mut v, &[1.0, 1.0])?;
+/// assert_eq!(x[0], [0.0]);
+/// assert!((x[1][0] - 1.0).abs() < 0.01);
+/// # Ok::<(), motes::Error>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Repeat<R> {
+    response: R,
+    times: u32,
+}
+
+impl<R> Repeat<R> {
+    /// `response`, applied `times` times a step (0 applies it never).
+    #[must_use]
+    pub const fn new(response: R, times: u32) -> Self {
+        Self { response, times }
+    }
+
+    /// The response repeated.
+    #[must_use]
+    pub const fn response(&self) -> &R {
+        &self.response
+    }
+
+    /// How many times a step it is applied.
+    #[must_use]
+    pub const fn times(&self) -> u32 {
+        self.times
+    }
+}
+
+impl<S: Scalar, const D: usize, R: Response<S, D>> Response<S, D> for Repeat<R> {
+    fn respond(
+        &mut self,
+        previous: &[[S; D]],
+        position: &mut [[S; D]],
+        velocity: &mut [[S; D]],
+        inv_mass: &[S],
+    ) -> Result<(), StepError> {
+        for _ in 0..self.times {
+            self.response.respond(previous, position, velocity, inv_mass)?;
+        }
+        Ok(())
     }
 }
 
@@ -442,13 +522,6 @@ impl<S: Scalar, const D: usize, I: Integrator<S, D>, R: Response<S, D>> Integrat
         self.integrator.step_into(inner, forces, dt)?;
         let [x, v] = super::next_buffers(n, next_position, next_velocity)?;
         self.response.respond(position, x, v, inv_mass)?;
-        let (flat_x, flat_v) = (x.as_flattened(), v.as_flattened());
-        if crate::vector::all_finite(flat_x) & crate::vector::all_finite(flat_v) {
-            Ok(())
-        } else {
-            let particle =
-                x.iter().zip(v.iter()).position(|(x, v)| !crate::vector::is_finite(x) || !crate::vector::is_finite(v));
-            Err(StepError::NonFinite { particle: particle.unwrap_or(0) })
-        }
+        check_finite(x, v)
     }
 }

@@ -21,7 +21,7 @@ mod symplectic_euler;
 mod velocity_verlet;
 
 pub use collisions::ParticleCollisions;
-pub use contact::{Collide, ProjectionContact, Response};
+pub use contact::{Collide, ProjectionContact, Repeat, Response};
 pub use forward_euler::ForwardEuler;
 pub use guarded::Guarded;
 pub use heun::Heun;
@@ -257,6 +257,16 @@ pub(crate) fn halve<S: Scalar>(h: S) -> Result<S, StepError> {
     crate::vector::half(h).ok_or(StepError::Overflow { particle: None })
 }
 
+/// Checks that a new state (`nx`, `nv`) is finite everywhere.
+pub(crate) fn check_finite<S: Scalar, const D: usize>(nx: &[[S; D]], nv: &[[S; D]]) -> Result<(), StepError> {
+    use crate::vector::{all_finite, is_finite};
+    if all_finite(nx.as_flattened()) & all_finite(nv.as_flattened()) {
+        return Ok(());
+    }
+    let particle = nx.iter().zip(nv).position(|(x, v)| !is_finite(x) || !is_finite(v)).unwrap_or(0);
+    Err(StepError::NonFinite { particle })
+}
+
 /// Writes the new state (`nx`, `nv`) after checking that it is finite everywhere; on error
 /// nothing is written.
 pub(crate) fn commit<S: Scalar, const D: usize>(
@@ -265,12 +275,8 @@ pub(crate) fn commit<S: Scalar, const D: usize>(
     nx: &[[S; D]],
     nv: &[[S; D]],
 ) -> Result<(), StepError> {
-    use crate::vector::{all_finite, is_finite};
+    check_finite(nx, nv)?;
     let (flat_x, flat_v) = (nx.as_flattened(), nv.as_flattened());
-    if !(all_finite(flat_x) & all_finite(flat_v)) {
-        let particle = nx.iter().zip(nv).position(|(x, v)| !is_finite(x) || !is_finite(v)).unwrap_or(0);
-        return Err(StepError::NonFinite { particle });
-    }
     let state = position.as_flattened_mut().iter_mut().zip(velocity.as_flattened_mut());
     for ((x, v), (nx, nv)) in state.zip(flat_x.iter().zip(flat_v)) {
         *x = *nx;

@@ -3,8 +3,8 @@
 
 use arbitrary::{Result, Unstructured};
 use motes::{
-    BackwardEuler, Collide, Collider, ForwardEuler, Integrator, ParticleCollisions, ProjectionContact, Response, Rk4,
-    Scalar, Side, StepError, SymplecticEuler,
+    BackwardEuler, Collide, Collider, ForwardEuler, Integrator, ParticleCollisions, ProjectionContact, Rk4, Scalar,
+    Side, StepError, SymplecticEuler,
 };
 
 use super::step::{Sys, arbitrary_system, bits, value};
@@ -70,24 +70,6 @@ pub fn contact_steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Res
     Ok(())
 }
 
-/// Collisions (when there are) then the walls: an `Option` of a response is no response.
-struct Then<C, W>(Option<C>, W);
-
-impl<S: Scalar, const D: usize, C: Response<S, D>, W: Response<S, D>> Response<S, D> for Then<C, W> {
-    fn respond(
-        &mut self,
-        previous: &[[S; D]],
-        position: &mut [[S; D]],
-        velocity: &mut [[S; D]],
-        inv_mass: &[S],
-    ) -> core::result::Result<(), StepError> {
-        if let Some(c) = &mut self.0 {
-            c.respond(previous, position, velocity, inv_mass)?;
-        }
-        self.1.respond(previous, position, velocity, inv_mass)
-    }
-}
-
 type Pairs<S> = ParticleCollisions<S, Vec<u64>, Vec<u32>>;
 
 fn step<S: Scalar, const D: usize, I: Integrator<S, D>>(
@@ -96,7 +78,7 @@ fn step<S: Scalar, const D: usize, I: Integrator<S, D>>(
     (collisions, walls): (Option<Pairs<S>>, ProjectionContact<S, D>),
     dt: S,
 ) -> core::result::Result<(), StepError> {
-    sys.step(&mut Collide::new(integrator, Then(collisions, walls)), dt)
+    sys.step(&mut Collide::new(integrator, (collisions, walls)), dt)
 }
 
 fn check_outside<S: Scalar, const D: usize>(sys: &Sys<S, D>, shape: &Collider<S, D>) {
