@@ -59,7 +59,9 @@ pub trait Response<S: Scalar, const D: usize> {
 /// undone too (`x0` moved along `n` to the surface), so that a particle held by static
 /// friction does not creep down a slope. A particle that is inside but already leaving is
 /// moved to `p` and keeps its velocity. If the new position is inside the collider again (a
-/// curved surface, a corner), it becomes that position's surface point. This is the one rule;
+/// curved surface, a corner, or rounding when the step came from far away), it becomes that
+/// position's surface point, found again from there up to three times, so that the particle
+/// ends outside to the rounding of its own coordinates. This is the one rule;
 /// it is applied to each listed particle independently, and the collider is at rest during
 /// the step.
 ///
@@ -168,11 +170,18 @@ impl<S: Scalar, const D: usize, P: ParticleSet> ProjectionContact<S, D, P> {
         self.friction
     }
 
-    /// `x`, or its surface point when it is inside: on a curved surface or in a corner a moved
-    /// point may be inside again, and a surface point found from a position far away is rounded
-    /// to that position's scale (found again from nearby, it is rounded to its own).
-    fn outside(&self, x: [S; D]) -> Option<[S; D]> {
-        Some(self.collider.contact(x).ok()?.map_or(x, |again| again.point))
+    /// `x`, or its surface point when it is inside, found again from there (at most three
+    /// times): on a curved surface or in a corner a moved point may be inside again, and a
+    /// surface point found from a position far away is rounded to that position's scale; each
+    /// pass from nearer rounds to the nearer scale, down to that of the point itself.
+    fn outside(&self, mut x: [S; D]) -> Option<[S; D]> {
+        for _ in 0..3 {
+            match self.collider.contact(x).ok()? {
+                Some(again) => x = again.point,
+                None => break,
+            }
+        }
+        Some(x)
     }
 
     /// The position and velocity after contact of a particle that was at `before` at the start
