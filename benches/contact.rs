@@ -38,9 +38,14 @@ fn bench<S: Scalar, const D: usize>(c: &mut Criterion) {
     for n in [1_000, 10_000] {
         let (x, v, w) = cloud::<S, D>(n, density);
         let buckets = n.next_power_of_two();
-        let mut collisions =
-            ParticleCollisions::new(S::from_f64(radius).unwrap(), S::from_f64(0.5).unwrap(), S::ZERO, vec![0; n], vec![0; buckets])
-                .unwrap();
+        let mut collisions = ParticleCollisions::new(
+            S::from_f64(radius).unwrap(),
+            S::from_f64(0.5).unwrap(),
+            S::ZERO,
+            vec![0; n],
+            vec![0; buckets],
+        )
+        .unwrap();
         group.throughput(Throughput::Elements(n as u64));
         group.bench_function(format!("{n}"), |b| {
             b.iter_batched_ref(

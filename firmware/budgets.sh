@@ -8,6 +8,7 @@ plugin=$1
 cd "$(dirname "$0")"
 size=$(find "$(rustc --print sysroot)" -name llvm-size | head -n 1)
 declare -A got
+mkdir -p target/budgets
 boards=("m4f thumbv7em-none-eabihf board-mps2-an386 mps2-an386 cortex-m4"
         "m3 thumbv7m-none-eabi board-lm3s6965 lm3s6965evb cortex-m3"
         "m0 thumbv6m-none-eabi board-microbit microbit cortex-m0")
@@ -25,18 +26,23 @@ for b in "${boards[@]}"; do
   got[flash.$1.membrane-step]=$(( $(text membrane-size "$2") - $(text membrane-build "$2") ))
   qemu-system-arm -cpu "$5" -machine "$4" -nographic -semihosting-config enable=on,target=native \
     -kernel "target/$2/release/membrane-size" || { echo "$1: membrane-size failed"; exit 1; }
-  out=$(qemu-system-arm -cpu "$5" -machine "$4" -nographic -semihosting-config enable=on,target=native -kernel "$elf")
-  grep -q "^result ok" <<<"$out" || { echo "$1: firmware failed"; echo "$out"; exit 1; }
-  got[stack.$1.f32-step]=$(awk '$2 == "lattice-f32-forward-euler-step" {print $3}' <<<"$out")
-  got[stack.$1.q16-step]=$(awk '$2 == "lattice-q16.16-forward-euler-step" {print $3}' <<<"$out")
-  got[stack.$1.membrane-step]=$(awk '$2 == "membrane-q16.16-backward-euler-step" {print $3}' <<<"$out")
+  # two runs of the test firmware, one per counting window; the first one's output (digests,
+  # painted stack, result) is kept in target/budgets/firmware-BOARD.txt for .ci/run
   for pair in "bench_begin bench_end f32" "bench_q_begin bench_q_end q16"; do
     set -- $b $pair
     s=0x$(nm "$elf" | awk -v n="$6" '$3 == n {print $1}')
     e=0x$(nm "$elf" | awk -v n="$7" '$3 == n {print $1}')
-    w=$(qemu-system-arm -cpu "$5" -machine "$4" -nographic -semihosting-config enable=on,target=native \
-        -plugin "$plugin,start=$s,end=$e" -d plugin -kernel "$elf" 2>&1 | sed -nE 's/.*window=([0-9]+).*/\1/p')
+    out=$(qemu-system-arm -cpu "$5" -machine "$4" -nographic -semihosting-config enable=on,target=native \
+        -plugin "$plugin,start=$s,end=$e" -d plugin -kernel "$elf" 2>&1) || { echo "$1: firmware failed"; echo "$out"; exit 1; }
+    grep -q "^result ok" <<<"$out" || { echo "$1: firmware failed"; echo "$out"; exit 1; }
+    w=$(sed -nE 's/.*window=([0-9]+).*/\1/p' <<<"$out")
     got[insns.$1.$8]=$(awk -v w="$w" 'BEGIN {printf "%.1f", w / 640}')
+    if [ "$8" = f32 ]; then
+      grep -v '^insncount:' <<<"$out" >"target/budgets/firmware-$3.txt"
+      got[stack.$1.f32-step]=$(awk '$2 == "lattice-f32-forward-euler-step" {print $3}' <<<"$out")
+      got[stack.$1.q16-step]=$(awk '$2 == "lattice-q16.16-forward-euler-step" {print $3}' <<<"$out")
+      got[stack.$1.membrane-step]=$(awk '$2 == "membrane-q16.16-backward-euler-step" {print $3}' <<<"$out")
+    fi
   done
 done
 # the hand-written C reference, same counting

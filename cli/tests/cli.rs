@@ -43,44 +43,24 @@ fn every_shipped_scenario_runs() {
             (path.extension()? == "toml").then(|| path.file_stem()?.to_str().map(str::to_owned))?
         })
         .collect();
-    names.sort();
+    // the implicit finite-element and 3D contact scenarios first: they take most of the time, and
+    // started first on the workers, the workers end together
+    let slow =
+        |name: &str| ["membrane-stretch", "demo3d", "ground-collision", "gmsh-"].iter().any(|p| name.starts_with(p));
+    names.sort_by_key(|name| (!slow(name), name.clone()));
     assert!(names.len() >= 9, "{names:?}");
-    for name in &names {
-        let file = |ext: &str| dir.path().join(format!("{name}.{ext}"));
-        motes()
-            .args(["run", "--quiet", "--csv"])
-            .arg(file("csv"))
-            .arg("--usd")
-            .arg(file("usda"))
-            .arg("--plot")
-            .arg(file("png"))
-            .arg(scenario(name))
-            .assert()
-            .success();
-        let text = std::fs::read_to_string(scenario(name)).unwrap();
-        let dims = if text.contains("dimensions = 1") {
-            1
-        } else if text.contains("dimensions = 2") {
-            2
-        } else {
-            3
-        };
-        let csv = std::fs::read_to_string(file("csv")).unwrap();
-        let header = ["frame,time,particle,x", "frame,time,particle,x,y", "frame,time,particle,x,y,z"][dims - 1];
-        assert!(csv.starts_with(&format!("{header},v")), "{name}: {}", csv.lines().next().unwrap());
-        assert_eq!(csv.lines().next().unwrap().split(',').count(), 3 + 2 * dims);
-        let usd = std::fs::read_to_string(file("usda")).unwrap();
-        assert!(usd.starts_with("#usda 1.0"));
-        assert!(
-            usd.contains(if text.contains("[lattice]") || text.contains("[mesh]") { "def Mesh" } else { "def Points" }),
-            "{name}"
-        );
-        assert!(usd.contains(if dims == 2 { "upAxis = \"Y\"" } else { "upAxis = \"Z\"" }), "{name}");
-        let png = std::fs::read(file("png")).unwrap();
-        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
-        let size = |at: usize| u32::from_be_bytes([png[at], png[at + 1], png[at + 2], png[at + 3]]);
-        assert_eq!((size(16), size(20)), (1280, 900), "{name}");
-    }
+    // each scenario is its own run of the tool: they run on as many workers as there are cores
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get()).min(names.len());
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                while let Some(name) = names.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed)) {
+                    check_shipped_scenario(dir.path(), name);
+                }
+            });
+        }
+    });
     let out = dir.path().join("defaults");
     motes().args(["run", "--quiet", "--out"]).arg(&out).arg(scenario("hanging-chain")).assert().success();
     let mut written: Vec<String> =
@@ -90,6 +70,44 @@ fn every_shipped_scenario_runs() {
     let gif = std::fs::read(out.join("hanging-chain.gif")).unwrap();
     assert_eq!(&gif[..6], b"GIF89a");
     assert_eq!((u16::from_le_bytes([gif[6], gif[7]]), u16::from_le_bytes([gif[8], gif[9]])), (400, 320));
+}
+
+/// One shipped scenario of `every_shipped_scenario_runs`, its outputs written in `dir`.
+fn check_shipped_scenario(dir: &Path, name: &str) {
+    let file = |ext: &str| dir.join(format!("{name}.{ext}"));
+    motes()
+        .args(["run", "--quiet", "--csv"])
+        .arg(file("csv"))
+        .arg("--usd")
+        .arg(file("usda"))
+        .arg("--plot")
+        .arg(file("png"))
+        .arg(scenario(name))
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(scenario(name)).unwrap();
+    let dims = if text.contains("dimensions = 1") {
+        1
+    } else if text.contains("dimensions = 2") {
+        2
+    } else {
+        3
+    };
+    let csv = std::fs::read_to_string(file("csv")).unwrap();
+    let header = ["frame,time,particle,x", "frame,time,particle,x,y", "frame,time,particle,x,y,z"][dims - 1];
+    assert!(csv.starts_with(&format!("{header},v")), "{name}: {}", csv.lines().next().unwrap());
+    assert_eq!(csv.lines().next().unwrap().split(',').count(), 3 + 2 * dims);
+    let usd = std::fs::read_to_string(file("usda")).unwrap();
+    assert!(usd.starts_with("#usda 1.0"));
+    assert!(
+        usd.contains(if text.contains("[lattice]") || text.contains("[mesh]") { "def Mesh" } else { "def Points" }),
+        "{name}"
+    );
+    assert!(usd.contains(if dims == 2 { "upAxis = \"Y\"" } else { "upAxis = \"Z\"" }), "{name}");
+    let png = std::fs::read(file("png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+    let size = |at: usize| u32::from_be_bytes([png[at], png[at + 1], png[at + 2], png[at + 3]]);
+    assert_eq!((size(16), size(20)), (1280, 900), "{name}");
 }
 
 /// The main demo (the seed's pinch, latticeMeshElasticityTest2): 401 frames of 1681 nodes, the
