@@ -15,20 +15,33 @@ mkdir -p "$CI_DIR"
 : >"$CI_DIR/times"
 CI_START=$(date +%s)
 
+# CPU seconds (user + system) of this shell's finished children (`times` in this shell, not in a
+# command substitution's subshell, which has children of its own)
+children_cpu() {
+  times >"$CI_DIR/.times.$BASHPID"
+  awk 'NR == 2 {
+    n = split($0, f, " "); s = 0
+    for (i = 1; i <= n; i++) { split(f[i], p, "m"); sub("s", "", p[2]); s += p[1] * 60 + p[2] }
+    printf "%.0f", s }' "$CI_DIR/.times.$BASHPID"
+}
+
 stage() {
-  local name=$1 t0 rc=0
+  local name=$1 t0 c0 rc=0
   shift
   t0=$(date +%s)
+  children_cpu >"$CI_DIR/.cpu.$BASHPID"
+  c0=$(<"$CI_DIR/.cpu.$BASHPID")
   printf '\n=== %s\n' "$name"
   "$@" &
   wait $! || rc=$?
-  local dt=$(($(date +%s) - t0))
-  printf '%s\t%s\t%s\t%s\n' "$name" "$dt" "$rc" "${CI_LANE:-main}" >>"$CI_DIR/times"
+  children_cpu >"$CI_DIR/.cpu.$BASHPID"
+  local dt=$(($(date +%s) - t0)) cpu=$(($(<"$CI_DIR/.cpu.$BASHPID") - c0))
+  printf '%s\t%s\t%s\t%s\t%s\n' "$name" "$dt" "$rc" "${CI_LANE:-main}" "$cpu" >>"$CI_DIR/times"
   if [ "$rc" != 0 ]; then
     printf '=== %s: FAILED (exit %s) after %ss\n' "$name" "$rc" "$dt"
     exit "$rc"
   fi
-  printf '=== %s: %ss\n' "$name" "$dt"
+  printf '=== %s: %ss (%ss of CPU)\n' "$name" "$dt" "$cpu"
 }
 
 declare -A CI_LANES=()
@@ -56,19 +69,25 @@ join() {
 }
 
 stage_table() {
-  local total=$(($(date +%s) - CI_START))
-  printf '\n=== stage times (wall seconds; lanes run side by side)\n'
-  printf '%-6s %-64s %6s %s\n' lane stage seconds status
-  while IFS=$'\t' read -r name dt rc ln; do
-    printf '%-6s %-64s %6s %s\n' "$ln" "$name" "$dt" "$([ "$rc" = 0 ] && echo ok || echo "FAILED ($rc)")"
+  local total=$(($(date +%s) - CI_START)) name dt rc ln cpu
+  printf '\n=== stage times (seconds: wall, and CPU of its processes; the lanes run side by side)\n'
+  printf '%-9s %-58s %6s %6s %s\n' lane stage wall cpu status
+  while IFS=$'\t' read -r name dt rc ln cpu; do
+    printf '%-9s %-58s %6s %6s %s\n' "$ln" "${name#*: }" "$dt" "$cpu" "$([ "$rc" = 0 ] && echo ok || echo "FAILED ($rc)")"
   done <"$CI_DIR/times"
-  printf '%-6s %-64s %6s\n' "" "total (wall)" "$total"
+  printf '%-9s %-58s %6s %6s\n' "" "total" "$total" "$(awk -F '\t' '{s += $5} END {print s}' "$CI_DIR/times")"
+}
+
+kill_tree() {
+  local child
+  for child in $(pgrep -P "$1" 2>/dev/null); do kill_tree "$child"; done
+  kill "$1" 2>/dev/null || true
 }
 
 ci_exit() {
-  local rc=$?
-  # a lane still running when the script fails is stopped with it
-  for pid in "${CI_LANES[@]}"; do kill -- "$pid" 2>/dev/null || true; done
+  local rc=$? pid
+  # a lane still running when the script fails is stopped with it, and all it started
+  for pid in "${CI_LANES[@]}"; do kill_tree "$pid"; done
   stage_table
   exit "$rc"
 }
