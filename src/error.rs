@@ -234,6 +234,15 @@ pub enum StepError {
         /// Newton iterations done.
         iterations: u32,
     },
+    /// An implicit step whose Newton iteration stalled within the rounding of its own forces
+    /// without reducing the residual of its load (the first iterate's) at all: the scalar
+    /// cannot resolve the step (f32 positions far from the origin among stiff elements, whose
+    /// force rounding is as large as the load). A wider scalar, positions nearer the origin or
+    /// softer elements can.
+    Unresolvable {
+        /// The Newton iteration cap of the solve.
+        iterations: u32,
+    },
     /// A fixed-capacity buffer (a collision broad phase's particle list) is shorter than the
     /// number of particles it must hold.
     CapacityExceeded {
@@ -268,6 +277,12 @@ impl fmt::Display for StepError {
             Self::NotConverged { iterations } => {
                 write!(f, "implicit solve did not converge in {iterations} Newton iterations")
             }
+            Self::Unresolvable { .. } => write!(
+                f,
+                "implicit solve stalled at the rounding of the forces without reducing the step's residual: this \
+                 scalar cannot resolve the step (use a wider scalar such as f64, positions nearer the origin, or \
+                 softer elements)"
+            ),
             Self::CapacityExceeded { needed, capacity } => {
                 write!(f, "a buffer of {capacity} entries must hold {needed} (give the broad phase a longer one)")
             }

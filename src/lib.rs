@@ -137,7 +137,7 @@ pub use force::{
 };
 pub use integrate::{
     BackwardEuler, Collide, ForwardEuler, Guarded, Heun, ImplicitMidpoint, Integrator, Midpoint, NextState,
-    ParticleCollisions, ProjectionContact, Repeat, Response, Rk4, Scheme, SolverSettings, SymplecticEuler,
+    ParticleCollisions, ProjectionContact, Repeat, Response, Rk4, Scheme, SolveStats, SolverSettings, SymplecticEuler,
     VelocityVerlet, Workspace,
 };
 pub use kernel::{BlockVisitor, EulerStep, GridSprings, Kernel, Pointwise, SpeedPath};

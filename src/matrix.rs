@@ -9,7 +9,7 @@ pub(crate) type Matrix<S, const D: usize> = [[S; D]; D];
 
 /// Entry `(r, c)`, zero outside the matrix (never asked for).
 #[inline(always)]
-fn at<S: Scalar, const D: usize>(m: &Matrix<S, D>, r: usize, c: usize) -> S {
+pub(crate) fn at<S: Scalar, const D: usize>(m: &Matrix<S, D>, r: usize, c: usize) -> S {
     m.get(r).and_then(|row| row.get(c)).copied().unwrap_or(S::ZERO)
 }
 

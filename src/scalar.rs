@@ -247,6 +247,11 @@ macro_rules! impl_float {
                 Some(self / rhs)
             }
             #[inline(always)]
+            fn checked_abs(self) -> Option<Self> {
+                // branch-free (the default's sign test mispredicts on residuals of random sign)
+                Some(<$t>::abs(self))
+            }
+            #[inline(always)]
             fn checked_neg(self) -> Option<Self> {
                 Some(-self)
             }

@@ -300,6 +300,9 @@ fn run(input: &Input, loaded: &Loaded, plan: &Plan, quiet: bool, verbose: bool) 
                 seconds * 1e9 / per
             );
         }
+        if let Some(solver) = outcome.solver {
+            eprintln!("{}: implicit solve: {solver}", s.name);
+        }
     }
     let recorded = outcome.outputs.recorded;
     let written = outcome

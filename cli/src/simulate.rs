@@ -28,6 +28,7 @@ impl std::fmt::Display for Failure {
             StepError::NonFinite { .. } => "diverged (non-finite position or velocity)",
             StepError::Overflow { .. } => "fixed-point overflow",
             StepError::NotConverged { .. } => "implicit solve did not converge",
+            StepError::Unresolvable { .. } => "implicit solve below the scalar's resolution",
             _ => "step failed",
         };
         let particle = match self.error {
@@ -74,6 +75,49 @@ pub struct Outcome {
     pub particles: usize,
     /// The outputs, holding every frame recorded.
     pub outputs: Outputs,
+    /// The implicit solver's iterations over the completed sub-steps (implicit schemes only).
+    pub solver: Option<SolverSummary>,
+}
+
+/// Newton and conjugate-gradient iterations of a run's implicit steps: totals and the largest
+/// of one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SolverSummary {
+    /// Steps counted.
+    pub steps: u64,
+    /// Newton iterations, all steps.
+    pub newton: u64,
+    /// The most Newton iterations of one step.
+    pub newton_max: u32,
+    /// Conjugate-gradient iterations, all steps.
+    pub cg: u64,
+    /// The most conjugate-gradient iterations of one step.
+    pub cg_max: u32,
+}
+
+impl SolverSummary {
+    /// Adds one step's figures.
+    pub fn add(&mut self, stats: motes::SolveStats) {
+        self.steps += 1;
+        self.newton += u64::from(stats.newton);
+        self.cg += u64::from(stats.cg);
+        self.newton_max = self.newton_max.max(stats.newton);
+        self.cg_max = self.cg_max.max(stats.cg);
+    }
+}
+
+impl std::fmt::Display for SolverSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let steps = self.steps.max(1) as f64;
+        write!(
+            f,
+            "Newton iterations per step {:.2} (max {}), CG iterations per step {:.1} (max {})",
+            self.newton as f64 / steps,
+            self.newton_max,
+            self.cg as f64 / steps,
+            self.cg_max
+        )
+    }
 }
 
 /// Why a run did not start, or lost an output.
@@ -150,7 +194,7 @@ pub fn run(scenario: &Scenario, scalar: ScalarKind, plan: &Plan, control: Contro
         fn run<S: Scalar, const D: usize>(self, scenario: &Scenario) -> Self::Output {
             let dt = build::time_step::<S>(scenario)?;
             let stepper = Stepper::<S, D> { scenario, dt, plan: self.plan, control: self.control };
-            integrators::with(&scenario.integrator, stepper).ok_or_else(|| {
+            integrators::with(&scenario.integrator, &scenario.solver, stepper)?.ok_or_else(|| {
                 config("simulation.integrator", format!("unknown integrator \"{}\"", scenario.integrator))
             })?
         }
@@ -318,6 +362,7 @@ impl<S: Scalar, const D: usize> Stepper<'_, '_, S, D> {
         let mut end = record(&mut outputs, &sys, 0, 0.0)?;
         let mut frame = 0;
         let mut done = 0;
+        let mut solver: Option<SolverSummary> = None;
         sys.reserve::<I>();
         let start = Instant::now();
         while end.is_none() && done < scenario.steps {
@@ -330,6 +375,9 @@ impl<S: Scalar, const D: usize> Stepper<'_, '_, S, D> {
                 break;
             }
             done += 1;
+            if let Some(stats) = integrator.solve_stats() {
+                solver.get_or_insert_default().add(stats);
+            }
             if done.is_multiple_of(scenario.output_every) {
                 frame += 1;
                 prescribe(&mut sys, frame)?;
@@ -341,6 +389,14 @@ impl<S: Scalar, const D: usize> Stepper<'_, '_, S, D> {
             }
         }
         let stepping = start.elapsed();
-        Ok(Outcome { steps: done, end: end.unwrap_or(End::Completed), kernel, stepping, particles: sys.len(), outputs })
+        Ok(Outcome {
+            steps: done,
+            end: end.unwrap_or(End::Completed),
+            kernel,
+            stepping,
+            particles: sys.len(),
+            outputs,
+            solver,
+        })
     }
 }

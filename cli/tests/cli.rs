@@ -603,6 +603,67 @@ fn verbose_names_the_kernel() {
     motes().args(["run", "--quiet", "--verbose"]).arg(&pinch).assert().failure();
 }
 
+/// The implicit solver's default, stated tolerance: the 40 x 40 membrane in f32 stays within
+/// 1e-5 of f64 iterated to its resolution (`solver.tolerance = 0`) over its first 10 steps
+/// (`benches/implicit.sh` measures 1.1e-6; iterating f32 to its resolution too gives about 2e-7),
+/// and `--verbose` reports the iterations. Bad `[solver]` values are usage errors naming the
+/// field.
+#[test]
+fn implicit_solver_defaults_are_accurate_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let membrane = scenario("membrane-stretch1");
+    let run = |scalar: &str, extra: &[&str], csv: &Path| {
+        let out = motes()
+            .args(["run", "--verbose", "--set", "simulation.steps=10", "--set"])
+            .arg(format!("simulation.scalar=\"{scalar}\""))
+            .args(extra)
+            .arg("--csv")
+            .arg(csv)
+            .arg(&membrane)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8(out.stderr).unwrap()
+    };
+    let (wide, narrow) = (dir.path().join("f64.csv"), dir.path().join("f32.csv"));
+    run("f64", &["--set", "solver.tolerance=0"], &wide);
+    let said = run("f32", &[], &narrow);
+    // "...: implicit solve: Newton iterations per step N (max M), CG iterations per step C (max K)"
+    let line = said.lines().find(|l| l.contains("implicit solve: Newton iterations per step")).expect(&said);
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let newton: f64 = words[words.iter().position(|&w| w == "step").unwrap() + 1].parse().unwrap();
+    assert!((1.0..=3.0).contains(&newton), "{line}");
+    let (a, b) = (csv_rows(&wide), csv_rows(&narrow));
+    assert_eq!(a.len(), b.len());
+    let mut worst = 0.0_f64;
+    for (ra, rb) in a.iter().zip(&b).filter(|(r, _)| r[0] != "0") {
+        for k in 3..5 {
+            worst = worst.max((ra[k].parse::<f64>().unwrap() - rb[k].parse::<f64>().unwrap()).abs());
+        }
+    }
+    assert!(worst <= 1e-5 && worst > 0.0, "f32 default against f64 to resolution: {worst:e}");
+    for (field, value, says) in [
+        ("solver.tolerance", "2.0", "must be below 1"),
+        ("solver.stall_tolerance", "0.0", "must be greater than zero"),
+        ("solver.cg_iterations", "0", "must be between 1 and"),
+        ("solver.newton_iterations", "100000", "must be between 1 and"),
+    ] {
+        motes()
+            .args(["run", "--no-output", "--set"])
+            .arg(format!("{field}={value}"))
+            .arg(&membrane)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(field).and(predicate::str::contains(says)));
+    }
+    motes()
+        .args(["run", "--no-output", "--set", "simulation.scalar=\"q16.16\"", "--set", "solver.tolerance=1e-9"])
+        .arg(&membrane)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("solver.tolerance").and(predicate::str::contains("resolution")));
+}
+
 /// Outputs are checked before the run: an output that is the scenario, two outputs on one
 /// path, a directory that does not exist, and conflicting flags are usage errors (exit 2) that
 /// write nothing and leave the scenario as it was.

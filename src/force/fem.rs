@@ -714,6 +714,88 @@ impl<S: Scalar, const D: usize> Simplex<S, D> {
         Ok(())
     }
 
+    /// Floats only: `Ds(w) Dm^-1` in scalar arithmetic. Float operations never fail, so
+    /// nothing is carried in an `Option` (an aggregate in one is kept in memory, and the vector
+    /// loads that read it back stall): the linear model's fast path.
+    #[inline(always)]
+    fn float_gradient(&self, w: &[[S; D]]) -> Result<Matrix<S, D>, StepError> {
+        let op = |x: Option<S>| x.unwrap_or(S::ZERO);
+        let origin = read(w, self.node(0))?;
+        let mut ds = [[S::ZERO; D]; D];
+        for k in 0..D {
+            let x = read(w, self.node(k + 1))?;
+            for (row, (xr, or)) in ds.iter_mut().zip(x.iter().zip(origin)) {
+                if let Some(c) = row.get_mut(k) {
+                    *c = op(xr.checked_sub(or));
+                }
+            }
+        }
+        let mut out = [[S::ZERO; D]; D];
+        for (r, row) in out.iter_mut().enumerate() {
+            for (c, o) in row.iter_mut().enumerate() {
+                let mut acc = S::ZERO;
+                for k in 0..D {
+                    acc = op(acc.checked_add(op(matrix::at(&ds, r, k).checked_mul(matrix::at(&self.dm_inv, k, c)))));
+                }
+                *o = acc;
+            }
+        }
+        Ok(out)
+    }
+
+    /// Floats only: adds `-P G` to the nodes (column `k` to node `k + 1`, minus their sum to
+    /// node 0) for `P = two_mu sym(X) + lambda tr(X) I`, in scalar arithmetic as
+    /// [`Simplex::float_gradient`].
+    #[inline(always)]
+    fn float_linear_scatter(
+        &self,
+        x: &Matrix<S, D>,
+        two_mu: S,
+        lambda: S,
+        out: &mut [[S; D]],
+    ) -> Result<(), StepError> {
+        let op = |x: Option<S>| x.unwrap_or(S::ZERO);
+        let mut trace = S::ZERO;
+        for r in 0..D {
+            trace = op(trace.checked_add(matrix::at(x, r, r)));
+        }
+        let half = op(S::from_f64(0.5));
+        let diagonal = op(lambda.checked_mul(trace));
+        let mut p = [[S::ZERO; D]; D];
+        for (r, row) in p.iter_mut().enumerate() {
+            for (c, o) in row.iter_mut().enumerate() {
+                let sym = op(op(matrix::at(x, r, c).checked_add(matrix::at(x, c, r))).checked_mul(half));
+                let v = op(two_mu.checked_mul(sym));
+                *o = if r == c { op(v.checked_add(diagonal)) } else { v };
+            }
+        }
+        self.float_scatter(&p, out)
+    }
+
+    /// Floats only: adds `-P G` to the nodes (column `k` to node `k + 1`, minus their sum to
+    /// node 0), in scalar arithmetic as [`Simplex::float_gradient`].
+    #[inline(always)]
+    fn float_scatter(&self, p: &Matrix<S, D>, out: &mut [[S; D]]) -> Result<(), StepError> {
+        let op = |x: Option<S>| x.unwrap_or(S::ZERO);
+        let mut sum = [S::ZERO; D];
+        for k in 0..D {
+            let o = slot(out, self.node(k + 1))?;
+            for (r, (o, s)) in o.iter_mut().zip(sum.iter_mut()).enumerate() {
+                let mut acc = S::ZERO;
+                for j in 0..D {
+                    acc = op(acc.checked_add(op(matrix::at(p, r, j).checked_mul(matrix::at(&self.g, j, k)))));
+                }
+                *s = op(s.checked_add(acc));
+                *o = op(o.checked_sub(acc));
+            }
+        }
+        let o = slot(out, self.node(0))?;
+        for (o, s) in o.iter_mut().zip(sum) {
+            *o = op(o.checked_add(s));
+        }
+        Ok(())
+    }
+
     /// The largest 1-norm of the shape-function gradients' rows, per node: `|grad N_k|_1`,
     /// from `Dm^-1` (row `k - 1` for `k >= 1`, minus their sum for node 0).
     fn gradient_norms(&self) -> Option<[S; 4]> {
@@ -1012,6 +1094,29 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>, C: AsRef<[StiffnessCa
     }
 
     fn accumulate(&self, state: &State<'_, S, D>, force: &mut [[S; D]]) -> Result<(), StepError> {
+        if self.material.model == Model::Linear && !S::IS_FIXED {
+            // Floats: P = 2 mu sym(X) + lambda tr(X) I of X = (F - I) + gamma Fdot, in straight
+            // line (see `Simplex::float_gradient`).
+            let m = &self.material;
+            let two_mu = m.mu.checked_add(m.mu).ok_or(overflow(0))?;
+            let damped = m.rayleigh != S::ZERO;
+            for e in self.elements() {
+                let mut x = e.float_gradient(state.position)?;
+                let rate = if damped { e.float_gradient(state.velocity)? } else { [[S::ZERO; D]; D] };
+                for (r, (row, rate)) in x.iter_mut().zip(rate).enumerate() {
+                    for (c, (o, d)) in row.iter_mut().zip(rate).enumerate() {
+                        let strain = if r == c { o.checked_sub(S::ONE).unwrap_or(*o) } else { *o };
+                        *o = if damped {
+                            strain.checked_add(m.rayleigh.checked_mul(d).unwrap_or(d)).unwrap_or(strain)
+                        } else {
+                            strain
+                        };
+                    }
+                }
+                e.float_linear_scatter(&x, two_mu, m.lambda, force)?;
+            }
+            return Ok(());
+        }
         for (i, e) in self.elements().iter().enumerate() {
             let p = self.force_stress(i, e, state)?;
             e.scatter(&p, force)?;
@@ -1033,6 +1138,37 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>, C: AsRef<[StiffnessCa
     fn jacobian_product(&self, state: &State<'_, S, D>, product: JacobianProduct<'_, S, D>) -> Result<(), StepError> {
         let JacobianProduct { cx, cv, w, out } = product;
         let scale = cx.checked_add(cv.checked_mul(self.material.rayleigh).ok_or(overflow(0))?).ok_or(overflow(0))?;
+        if self.material.model == Model::Linear && !S::IS_FIXED {
+            // Floats: the linear model's differential, which does not depend on F, in straight
+            // line (no retry: float products do not overflow into `None`); the same operations
+            // as below.
+            let m = &self.material;
+            let two_mu = scale.checked_mul(m.mu.checked_add(m.mu).ok_or(overflow(0))?).ok_or(overflow(0))?;
+            let lambda = scale.checked_mul(m.lambda).ok_or(overflow(0))?;
+            for e in self.elements() {
+                e.float_linear_scatter(&e.float_gradient(w)?, two_mu, lambda, out)?;
+            }
+            return Ok(());
+        }
+        if !S::IS_FIXED && self.material.model != Model::NeoHookean {
+            // Floats: the gradients and the scatter in straight line (see
+            // `Simplex::float_gradient`); the differential as below (no retry: float products
+            // do not overflow into `None`), so the same operations.
+            for (i, e) in self.elements().iter().enumerate() {
+                let err = overflow(e.node(0));
+                let f = e.float_gradient(state.position)?;
+                let dw = e.float_gradient(w)?;
+                let dp = self.differential(i, &f, &dw).ok_or(err)?;
+                let mut scaled = [[S::ZERO; D]; D];
+                for (o, row) in scaled.iter_mut().zip(dp) {
+                    for (o, x) in o.iter_mut().zip(row) {
+                        *o = scale.checked_mul(x).unwrap_or(S::ZERO);
+                    }
+                }
+                e.float_scatter(&scaled, out)?;
+            }
+            return Ok(());
+        }
         for (i, e) in self.elements().iter().enumerate() {
             let err = overflow(e.node(0));
             let f = self.deformation(i, e, state)?;

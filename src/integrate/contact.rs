@@ -533,4 +533,7 @@ impl<S: Scalar, const D: usize, I: Integrator<S, D>, R: Response<S, D>> Integrat
         self.response.respond(position, x, v, inv_mass)?;
         check_finite(x, v)
     }
+    fn solve_stats(&self) -> Option<crate::integrate::SolveStats> {
+        self.integrator.solve_stats()
+    }
 }

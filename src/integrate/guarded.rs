@@ -67,4 +67,7 @@ impl<S: Scalar, const D: usize, I: Integrator<S, D>> Integrator<S, D> for Guarde
         }
         self.integrator.step_into(next, forces, dt)
     }
+    fn solve_stats(&self) -> Option<crate::integrate::SolveStats> {
+        self.integrator.solve_stats()
+    }
 }

@@ -17,39 +17,63 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// order 1: light nodes and short steps keep their bits (floats form `M R` directly: their
 /// relative rounding loses nothing there).
 ///
-/// Newton iterates to the scalar's resolution, not to a tolerance: stopping at a tolerance
-/// leaves every step short of its solution in the same direction (towards the old velocity),
-/// an error that adds up over steps and grows as `dt` shrinks. The step has converged when
-/// - the residual is within its own rounding floor: every component `|R_i| <= eps` (fixed
-///   point: `h f / m` rounds to a unit) or `|m_i R_i| <= eps (|h f_i| + |m_i (v'_i - v_i)|)`
-///   (floats), `eps` the scalar's resolution at 1; or
-/// - the last Newton correction was at most `4 eps` (times `max(1, max |v'_i|)` in floats);
-/// - or Newton stagnates (four iterations, halvings included, without reducing the residual,
-///   or a correction halved down to one unit that does not; the floor is then the rounding of
-///   the forces themselves, e.g. `l - L` of a stiff spring with rest length) at a residual of
-///   at most `tolerance` (times `max(1, max |v'_i|)` in floats) or at most the force's own
+/// Newton stops at the first of:
+/// - **the tolerance**: every velocity-unit residual component beyond its rounding floor at
+///   most `tolerance` (times `max(1, max |v'_i|)` in floats). The floor is `eps` in fixed point
+///   (`h f / m` rounds to a unit; `eps` the scalar's resolution at 1) and
+///   `eps (|h f_i| + |m_i (v'_i - v_i)|) / m_i` in floats. The new velocities are then within
+///   about the tolerance of the step's exact solution (the system matrix is `M` plus a positive
+///   semi-definite part, so the remaining correction `A^-1 M R` is no larger than `R` in the
+///   mass norm) and the positions within `h` times it. These errors add up over steps where
+///   the dynamics do not damp them: on the random networks of tests/suite/numerics.rs
+///   (`dt` 2^-7 to 2^-9, up to 512 steps) the f32 default ends up to 2.5e-4 from f64, where
+///   iterating to the resolution gives 6.4e-6. The floats' default is `eps^(3/4)`; fixed
+///   point's is zero: iterate to the resolution, as a step stopped a few units short of its
+///   solution moves towards the old velocity every time, an error that grows as `dt` shrinks.
+///   Set `tolerance` to zero to iterate to the resolution in any scalar.
+/// - the residual within its rounding floor everywhere, or a last Newton correction of at most
+///   `4 eps` (times `max(1, max |v'_i|)` in floats);
+/// - Newton stagnates (four iterations, halvings included, without reducing the residual, or
+///   a correction halved down to one unit that does not; the floor is then the rounding of the
+///   forces themselves, e.g. `l - L` of a stiff spring with rest length) at a residual of at
+///   most `stall_tolerance` (times `max(1, max |v'_i|)` in floats) or at most the force's own
 ///   rounding floor, `max_i h eps_x B_i / m_i` with `B_i` the [`Force::row_bounds`] of `df/dx`
 ///   at the step's start and `eps_x` the positions' resolution (`eps max(1, max |x_j|)` in
 ///   floats, `eps` in fixed point), whichever is larger: the best iterate is the step. The
 ///   floor matters for light nodes among stiff forces (a tetrahedral mesh's corners in f32).
+///   It stands in for `stall_tolerance` only when the solve reduced the residual of its load
+///   (the first iterate's); a solve stalled within the floor that did not fails with
+///   [`StepError::Unresolvable`]: its answer would be the old velocity, not the step (f32
+///   positions far from the origin among stiff elements, whose forces round by as much as the
+///   load).
 ///
-/// A stagnated solve above `tolerance`, or more than `newton_iterations` iterations (halvings
-/// of a Newton step that increased the residual count as iterations) with a residual above
-/// `tolerance`, fail with [`StepError::NotConverged`] and the state is unchanged. An iterate
-/// that overflows the fixed-point format is a Newton step that went too far: it is halved, and
-/// if eight halvings do not help the step fails with `NotConverged`, never with
+/// A stagnated solve above `stall_tolerance`, or more than `newton_iterations` iterations
+/// (halvings of a Newton step that increased the residual count as iterations) with a residual
+/// above `stall_tolerance`, fail with [`StepError::NotConverged`] and the state is unchanged.
+/// An iterate that overflows the fixed-point format is a Newton step that went too far: it is
+/// halved, and if eight halvings do not help the step fails with `NotConverged`, never with
 /// [`StepError::Overflow`] (which is reserved for the state the step starts from).
 ///
 /// Each CG solve starts from its right-hand side scaled by a power of two to a largest
-/// component in `[1/2, 1)` and stops when its residual norm has fallen by `cg_tolerance`, its
-/// largest component is at most `4 eps`, it stagnates or diverges in rounding noise, or after
-/// `cg_iterations` iterations; it never returns an iterate whose residual grew out of the
-/// rounding floor (an inexact Newton step is fine: the Newton test above decides).
+/// component in `[1/2, 1)` and stops when its residual is small enough, its largest component
+/// is at most `4 eps`, it stagnates or diverges in rounding noise, or after `cg_iterations`
+/// iterations; it never returns an iterate whose residual grew out of the rounding floor (an
+/// inexact Newton step is fine: the Newton test above decides). Small enough: in floats, every
+/// component of the linear residual in velocity units (`r_i / m_i`) at most
+/// `max(goal / 4, eta |R|)`, `goal` the Newton tolerance above and `eta` a forcing term
+/// (Eisenstat and Walker's second choice): `cg_tolerance` at the first Newton iteration, then
+/// `0.9 (|R_k| / |R_k-1|)^2` capped by `cg_tolerance`. A linear force converges in one Newton
+/// iteration; a nonlinear one is solved loosely while Newton is far from the solution. In fixed
+/// point, the residual norm fallen by `cg_tolerance`.
 ///
-/// Accuracy: each step is solved to the rounding floor of its residual, so the implicit
-/// schemes add no error of their own beyond the scalar's rounding (tests/suite/numerics.rs: on
-/// random nonlinear networks, f32 and Q8.24 within 5e-6 and Q16.16 within 1.5e-3 of f64, as
-/// the explicit schemes are).
+/// Accuracy: floats as stated above (tests/suite/numerics.rs: on random nonlinear networks,
+/// f32 and Q8.24 within 5e-6 and Q16.16 within 1.5e-3 of f64, as the explicit schemes are;
+/// `benches/implicit.sh`: the 40 x 40 membrane `scenarios/membrane-stretch1.toml` in f32 is
+/// within 1.1e-6 of f64 solved to rounding over its first 10 steps).
+///
+/// Cost (`benches/implicit.sh`, `motes run --verbose`): that membrane takes 1.0 Newton and
+/// about 16 CG iterations a step in f32 with the defaults (10 Newton and 78 CG iterations when
+/// floats iterated to their resolution).
 ///
 /// # Examples
 ///
@@ -57,9 +81,12 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// use motes::SolverSettings;
 /// let s = SolverSettings::<f64>::default();
 /// assert_eq!((s.newton_iterations, s.cg_iterations), (100, 200));
-/// assert!(s.tolerance < 1e-9);
+/// assert!(s.tolerance < 1e-11 && s.stall_tolerance < 1e-10);
+/// let f = SolverSettings::<f32>::default();
+/// assert!((f.tolerance - 6.4e-6).abs() < 1e-7); // eps^(3/4)
 /// let q = SolverSettings::<fixed::types::I16F16>::default();
-/// assert_eq!(q.tolerance.to_bits(), 64); // accepted at stagnation: 64 units of rounding noise
+/// assert_eq!(q.tolerance.to_bits(), 0); // to the resolution
+/// assert_eq!(q.stall_tolerance.to_bits(), 64); // accepted at stagnation: 64 units of rounding noise
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -68,26 +95,68 @@ pub struct SolverSettings<S> {
     pub newton_iterations: u32,
     /// Conjugate-gradient iterations allowed per Newton iteration.
     pub cg_iterations: u32,
-    /// The largest velocity-unit residual a stagnated (or capped) Newton solve accepts;
-    /// relative, with a floor of 1, in floats; absolute in fixed point.
+    /// The velocity-unit residual at which Newton stops: relative to `max(1, max |v'|)` in
+    /// floats, absolute in fixed point; zero iterates to the scalar's resolution.
     pub tolerance: S,
-    /// Relative reduction of the CG residual norm at which a linear solve stops.
+    /// The largest velocity-unit residual a stagnated (or capped) Newton solve accepts, in the
+    /// units of `tolerance`.
+    pub stall_tolerance: S,
+    /// Floats: the cap of the CG forcing term (the linear residual relative to the Newton
+    /// residual); fixed point: the relative reduction of the CG residual norm at which a linear
+    /// solve stops.
     pub cg_tolerance: S,
 }
 
 impl<S: Scalar> Default for SolverSettings<S> {
     /// 100 Newton and 200 CG iterations (a stiff spring with rest length, compressed during the
     /// iteration, has its Jacobian clamped and can need dozens). Tolerances, with `eps` the
-    /// scalar's resolution at 1: floats `eps^(2/3)` (f64 3.7e-11, f32 2.4e-5) and `eps^(1/2)`
-    /// for CG; fixed point 64 `eps` (Q16.16 9.8e-4), the rounding noise of a residual summed
-    /// over a few springs, and 4 `eps` for CG.
+    /// scalar's resolution at 1: floats stop at `eps^(3/4)` (f64 1.8e-12, f32 6.4e-6: the
+    /// membrane of `benches/implicit.sh` 1.1e-6 from f64 in f32, where `eps^(2/3)`, 2.4e-5,
+    /// gave 8.1e-6), accept `eps^(2/3)` at stagnation (f64 3.7e-11, f32 2.4e-5), and cap the
+    /// forcing term at `eps^(1/2)` (f32 3.5e-4: on that membrane and its corotated twin fewer
+    /// CG iterations in all than a looser 0.1 or 0.01); fixed point iterates to its resolution,
+    /// accepts 64 `eps` at stagnation (Q16.16 9.8e-4), the rounding noise of a residual summed
+    /// over a few springs, and stops CG at 4 `eps`.
     fn default() -> Self {
         let eps = S::EPSILON.to_f64();
-        let (newton, cg) =
-            if S::IS_FIXED { (64.0 * eps, 4.0 * eps) } else { (libm::pow(eps, 2.0 / 3.0), libm::sqrt(eps)) };
+        let (newton, stall, cg) = if S::IS_FIXED {
+            (0.0, 64.0 * eps, 4.0 * eps)
+        } else {
+            (libm::pow(eps, 0.75), libm::pow(eps, 2.0 / 3.0), libm::sqrt(eps))
+        };
         let pick = |t: f64| S::from_f64(t).unwrap_or(S::EPSILON);
-        Self { newton_iterations: 100, cg_iterations: 200, tolerance: pick(newton), cg_tolerance: pick(cg) }
+        Self {
+            newton_iterations: 100,
+            cg_iterations: 200,
+            tolerance: S::from_f64(newton).unwrap_or(S::ZERO),
+            stall_tolerance: pick(stall),
+            cg_tolerance: pick(cg),
+        }
     }
+}
+
+/// What the last successful step of an implicit scheme took: Newton iterations (halvings of a
+/// step included) and conjugate-gradient iterations summed over them.
+///
+/// # Examples
+///
+/// ```
+/// use motes::{AnchorSpring, BackwardEuler, Integrator, Particle, System};
+/// let mut sys = System::new([Particle::free([1.0_f64], [0.0], 1.0)?], [AnchorSpring::new(0, [0.0], 1e4, 2.0)?])?
+///     .with_scratch::<6>();
+/// let mut be = BackwardEuler::default();
+/// sys.step(&mut be, 0.1)?;
+/// let stats = be.last_stats();
+/// assert!(stats.newton >= 1 && stats.cg >= 1);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct SolveStats {
+    /// Newton iterations.
+    pub newton: u32,
+    /// Conjugate-gradient iterations, all Newton iterations together.
+    pub cg: u32,
 }
 
 /// The state at the start of the step, which the Newton iterations hold fixed.
@@ -108,8 +177,9 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     forces: &F,
     h: S,
     [vn, xn, f, r, p, dv]: [&mut [[S; D]]; 6],
-) -> Result<u32, StepError> {
+) -> Result<SolveStats, StepError> {
     let Frozen { velocity, mass, .. } = frozen;
+    let mut cg_total: u32 = 0;
     let none = StepError::Overflow { particle: None };
     vn.copy_from_slice(velocity.get(..vn.len()).ok_or(none)?);
     let not_converged = StepError::NotConverged { iterations: settings.newton_iterations };
@@ -120,22 +190,32 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let mut resolved = false;
     // Newton steps in a row that did not reduce the residual.
     let mut stalls = 0;
-    // The residual a stagnated or capped solve accepts: `tolerance`, or the force's own rounding
-    // floor when larger (computed when first asked, with `p`, free between linear solves, as
-    // scratch: most steps converge without it).
+    // The force's rounding floor (see `Acceptance`), computed when first asked.
     let mut floor: Option<S> = None;
-    let mut acceptable = |speed: S, scratch: &mut [[S; D]]| {
-        let noise = *floor.get_or_insert_with(|| force_noise(frozen, forces, h, scratch));
-        settings.tolerance.checked_mul(speed).map(|t| if noise > t { noise } else { t })
+    let mut initial: Option<S> = None;
+    let mut acceptable = |best: S, speed: S, load: Option<S>, scratch: &mut [[S; D]]| {
+        Acceptance { settings, best, speed, load }
+            .decide(|| *floor.get_or_insert_with(|| force_noise(frozen, forces, h, scratch)))
     };
+    // Floats: the Newton tolerance in velocity units at this iterate, and the residual of the
+    // last accepted iterate before the current one (for the forcing term).
+    let mut goal = S::ZERO;
+    let mut previous: Option<S> = None;
     for iteration in 0..=settings.newton_iterations {
         let worst = match residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r]) {
             Ok((worst, speed)) => {
                 // Converged: within the residual's rounding floor, or after a correction at the
-                // resolution; at the iteration cap, within the tolerance.
+                // resolution; floats: within the tolerance; at the iteration cap, within the
+                // tolerance.
                 let last = iteration == settings.newton_iterations;
-                if resolved || worst == S::ZERO || (last && worst <= acceptable(speed, &mut *p).ok_or(none)?) {
-                    return Ok(iteration);
+                goal = settings.tolerance.checked_mul(speed).ok_or(none)?;
+                let load = *initial.get_or_insert(worst);
+                if resolved
+                    || worst == S::ZERO
+                    || worst <= goal
+                    || (last && acceptable(worst, speed, Some(load), &mut *p)?)
+                {
+                    return Ok(SolveStats { newton: iteration, cg: cg_total });
                 }
                 Some(worst)
             }
@@ -166,16 +246,16 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             let speed = speed_of(vn).ok_or(none)?;
             let resolution = largest(dv).is_some_and(|l| l <= S::EPSILON.checked_mul(speed).unwrap_or(l));
             if stalls >= 4 || resolution {
-                if best <= acceptable(speed, &mut *p).ok_or(none)? {
+                if acceptable(best, speed, initial, &mut *p)? {
                     if worst.is_some_and(|w| w <= best) {
-                        return Ok(iteration);
+                        return Ok(SolveStats { newton: iteration, cg: cg_total });
                     }
                     // back to the accepted iterate (`vn` is it plus the current correction)
                     for (vn, dv) in vn.iter_mut().zip(dv.iter()) {
                         *vn = sub(*vn, *dv).unwrap_or(*vn);
                     }
                     residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r])?;
-                    return Ok(iteration);
+                    return Ok(SolveStats { newton: iteration, cg: cg_total });
                 }
                 if resolution {
                     return Err(not_converged);
@@ -194,6 +274,8 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         }
         // Eight halvings did not make the iterate computable: the solver cannot go on.
         let worst = worst.ok_or(not_converged)?;
+        let target = if S::IS_FIXED { None } else { Some(forcing(settings, goal, worst, previous)?) };
+        previous = Some(worst);
         accepted = Some(worst);
         halvings = 0;
         let state = State { position: &*xn, velocity: &*vn, mass };
@@ -205,7 +287,9 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             let hs = h.checked_mul(factor).ok_or(none)?;
             let cx = S::ZERO.checked_sub(hs.checked_mul(h).ok_or(none)?).ok_or(none)?;
             let cv = S::ZERO.checked_sub(hs).ok_or(none)?;
-            let taken = conjugate_gradient(settings, state, forces, (cx, cv, factor), [r, p, f, dv])?;
+            let goal = target.map(|t| (t, frozen.inv_mass));
+            let taken = conjugate_gradient(settings, state, forces, (cx, cv, factor), goal, [r, p, f, dv])?;
+            cg_total = cg_total.saturating_add(taken);
             rescale(dv, -exponent)?;
             Ok(taken)
         };
@@ -217,26 +301,76 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         let speed = speed_of(vn).ok_or(none)?;
         let unit = scaled(S::EPSILON, 4).and_then(|u| u.checked_mul(speed)).ok_or(none)?;
         resolved = taken > 0 && largest(dv).is_some_and(|l| l <= unit);
-        // v' + dv, with dv halved until the sum fits (a step that overflows the format is no
-        // better than one that increases the residual).
-        let mut fits = false;
-        for _ in 0..=8 {
-            fits = vn.iter().zip(dv.iter()).all(|(vn, dv)| crate::vector::add(*vn, *dv).is_some());
-            if fits {
-                break;
-            }
-            for d in dv.iter_mut().flatten() {
-                *d = crate::vector::half(*d).ok_or(none)?;
-            }
-        }
-        if !fits {
+        if !correct(vn, dv)? {
             return Err(not_converged);
-        }
-        for (vn, dv) in vn.iter_mut().zip(dv.iter()) {
-            *vn = crate::vector::add(*vn, *dv).unwrap_or(*vn);
         }
     }
     Err(StepError::NotConverged { iterations: settings.newton_iterations })
+}
+
+/// `v' + dv` into `vn`, with `dv` halved (up to 8 times) until the sum fits: a step that
+/// overflows the format is no better than one that increases the residual. `false` when it
+/// never fits (`vn` unchanged).
+fn correct<S: Scalar, const D: usize>(vn: &mut [[S; D]], dv: &mut [[S; D]]) -> Result<bool, StepError> {
+    for _ in 0..=8 {
+        if vn.iter().zip(dv.iter()).all(|(vn, dv)| crate::vector::add(*vn, *dv).is_some()) {
+            for (vn, dv) in vn.iter_mut().zip(dv.iter()) {
+                *vn = crate::vector::add(*vn, *dv).unwrap_or(*vn);
+            }
+            return Ok(true);
+        }
+        for d in dv.iter_mut().flatten() {
+            *d = crate::vector::half(*d).ok_or(StepError::Overflow { particle: None })?;
+        }
+    }
+    Ok(false)
+}
+
+/// Whether a stagnated or capped Newton solve at residual `best` is the step: within
+/// `stall_tolerance` (times `speed`), or within the force's own rounding floor (`noise`,
+/// computed only when asked, with a scratch buffer free between linear solves: most steps
+/// converge without it) when larger. The floor stands in for the tolerance only for a solve
+/// that reduced the residual of its load (the first iterate's, `load`): otherwise the answer is
+/// the old velocity, not the step, and the step fails with `Unresolvable` (f32 positions far
+/// from the origin among stiff elements, whose force rounding is as large as the load).
+struct Acceptance<'a, S> {
+    settings: &'a SolverSettings<S>,
+    best: S,
+    speed: S,
+    load: Option<S>,
+}
+
+impl<S: Scalar> Acceptance<'_, S> {
+    fn decide(self, noise: impl FnOnce() -> S) -> Result<bool, StepError> {
+        let Self { settings, best, speed, load } = self;
+        if best <= settings.stall_tolerance.checked_mul(speed).ok_or(StepError::Overflow { particle: None })? {
+            return Ok(true);
+        }
+        if best > noise() {
+            return Ok(false);
+        }
+        if load.is_some_and(|l| best < l) {
+            Ok(true)
+        } else {
+            Err(StepError::Unresolvable { iterations: settings.newton_iterations })
+        }
+    }
+}
+
+/// Floats: the velocity residual at which the linear solve of a Newton iteration stops,
+/// `max(goal / 4, eta |R|)`, with the forcing term `eta` (Eisenstat and Walker's second choice)
+/// `cg_tolerance` at the first iteration, then `0.9 (|R_k| / |R_k-1|)^2` capped by it: loose far
+/// from the solution, tight where Newton converges fast (a linear force: one Newton iteration).
+fn forcing<S: Scalar>(settings: &SolverSettings<S>, goal: S, worst: S, previous: Option<S>) -> Result<S, StepError> {
+    let none = StepError::Overflow { particle: None };
+    let ratio = previous.and_then(|p| worst.checked_div(p)).filter(|q| q.is_finite());
+    let eta = match ratio.and_then(|q| S::from_f64(0.9 * q.to_f64() * q.to_f64())) {
+        Some(e) if e < settings.cg_tolerance => e,
+        _ => settings.cg_tolerance,
+    };
+    let quarter = crate::vector::half(crate::vector::half(goal).ok_or(none)?).ok_or(none)?;
+    let forced = eta.checked_mul(worst).ok_or(none)?;
+    Ok(if forced > quarter { forced } else { quarter })
 }
 
 /// The rounding of the force itself in velocity units, `max_i h eps_x B_i / m_i`: the start
@@ -412,6 +546,7 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     state: State<'_, S, D>,
     forces: &F,
     operator: (S, S, S),
+    target: Option<(S, &[S])>,
     [r, p, ap, dv]: [&mut [[S; D]]; 4],
 ) -> Result<u32, StepError> {
     let none = StepError::Overflow { particle: None };
@@ -433,8 +568,20 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let two = S::ONE.checked_add(S::ONE).ok_or(none)?;
     let half = |x: S| crate::vector::half(x).unwrap_or(x);
     let mut rr = dot_all(r, r)?;
-    let mut stop = rr.checked_mul(settings.cg_tolerance.checked_mul(settings.cg_tolerance).ok_or(none)?).ok_or(none)?;
+    // Floats with a target: the residual in velocity units (`r_i / m_i`, scaled as `r`) is
+    // what stops the solve, not its norm's reduction.
+    let velocity_target = match target {
+        Some((t, w)) => Some((t.checked_mul(S::from_f64(libm::ldexp(1.0, doublings)).ok_or(none)?).ok_or(none)?, w)),
+        None => None,
+    };
+    let mut slowest = match velocity_target {
+        Some((_, w)) => weighted_largest(r, w).ok_or(none)?,
+        None => S::ZERO,
+    };
+    let relative = if velocity_target.is_some() { S::ZERO } else { settings.cg_tolerance };
+    let mut stop = rr.checked_mul(relative.checked_mul(relative).ok_or(none)?).ok_or(none)?;
     let mut best = rr;
+    let mut tracked: Option<S> = None;
     for _ in 0..settings.cg_iterations {
         // The residual norm of CG is not monotone: in fixed point, when the residual or the
         // direction has grown to 2, halve the residual, direction and iterate together (CG is
@@ -449,13 +596,23 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             (rr, best, stop) = (half(half(rr)), half(half(best)), half(half(stop)));
             doublings -= 1;
         }
-        let top = largest(r);
-        if rr <= stop || rr == S::ZERO || top.is_none_or(|l| l <= floor) {
+        // floats with a target: the largest component as the last trial computed it
+        let top = if tracked.is_some() { tracked } else { largest(r) };
+        if rr <= stop
+            || rr == S::ZERO
+            || top.is_none_or(|l| l <= floor)
+            || velocity_target.is_some_and(|(t, _)| slowest <= t)
+        {
             break;
         }
-        let Some((alpha, next)) =
-            cg_trial(state, forces, operator, rr, Trial { residual: r, direction: p, product: ap, iterate: dv })
-        else {
+        let weights = velocity_target.map(|(_, w)| w);
+        let Some((alpha, next, [worst, largest_next])) = cg_trial(
+            state,
+            forces,
+            operator,
+            rr,
+            Trial { residual: r, direction: p, product: ap, iterate: dv, weights },
+        ) else {
             break;
         };
         let stagnant = next > best && top.is_none_or(|l| l <= noise);
@@ -470,6 +627,10 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             *r = add_scaled(*r, neg_alpha, *ap).ok_or(overflow(i))?;
         }
         taken += 1;
+        slowest = worst;
+        if weights.is_some() {
+            tracked = Some(largest_next);
+        }
         let beta = if rr == S::ZERO { S::ZERO } else { next.checked_div(rr).unwrap_or(S::ZERO) };
         rr = next;
         if rr < best {
@@ -498,6 +659,8 @@ struct Trial<'a, S, const D: usize> {
     direction: &'a [[S; D]],
     product: &'a mut [[S; D]],
     iterate: &'a [[S; D]],
+    /// Inverse masses, for the largest velocity-unit residual (`None`: not computed).
+    weights: Option<&'a [S]>,
 }
 
 /// One CG iteration computed without being taken: `ap = A p` (`A = s M + cv df/dv + cx df/dx`
@@ -509,8 +672,8 @@ fn cg_trial<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     (cx, cv, factor): (S, S, S),
     rr: S,
     trial: Trial<'_, S, D>,
-) -> Option<(S, S)> {
-    let Trial { residual: r, direction: p, product: ap, iterate: dv } = trial;
+) -> Option<(S, S, [S; 2])> {
+    let Trial { residual: r, direction: p, product: ap, iterate: dv, weights } = trial;
     for (ap, (p, &m)) in ap.iter_mut().zip(p.iter().zip(state.mass)) {
         *ap = scale(m.checked_mul(factor)?, *p)?;
     }
@@ -527,12 +690,26 @@ fn cg_trial<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let alpha = rr.checked_div(pap)?;
     let neg_alpha = S::ZERO.checked_sub(alpha)?;
     let mut next = S::ZERO;
-    for ((dv, r), (p, ap)) in dv.iter().zip(r.iter()).zip(p.iter().zip(ap.iter())) {
+    let (mut worst, mut top) = (S::ZERO, S::ZERO);
+    for (i, ((dv, r), (p, ap))) in dv.iter().zip(r.iter()).zip(p.iter().zip(ap.iter())).enumerate() {
         add_scaled(*dv, alpha, *p)?;
         let nr = add_scaled(*r, neg_alpha, *ap)?;
         next = next.checked_add(dot(nr, nr)?)?;
+        if let Some(w) = weights {
+            let w = w.get(i).copied().unwrap_or(S::ZERO);
+            for c in nr {
+                let a = c.checked_abs()?;
+                let aw = a.checked_mul(w)?;
+                if aw > worst {
+                    worst = aw;
+                }
+                if a > top {
+                    top = a;
+                }
+            }
+        }
     }
-    Some((alpha, next))
+    Some((alpha, next, [worst, top]))
 }
 
 /// The scale of the velocity-unit tolerances: `max(1, max |vn_i|)` for floats (relative
@@ -550,6 +727,20 @@ fn largest<S: Scalar, const D: usize>(r: &[[S; D]]) -> Option<S> {
         let a = c.checked_abs()?;
         if a > out {
             out = a;
+        }
+    }
+    Some(out)
+}
+
+/// The largest `|r_i| w_i` (a momentum residual in velocity units); `None` on overflow.
+fn weighted_largest<S: Scalar, const D: usize>(r: &[[S; D]], w: &[S]) -> Option<S> {
+    let mut out = S::ZERO;
+    for (r, &w) in r.iter().zip(w) {
+        for c in r {
+            let a = c.checked_abs()?.checked_mul(w)?;
+            if a > out {
+                out = a;
+            }
         }
     }
     Some(out)
@@ -656,6 +847,8 @@ pub struct BackwardEuler<S> {
     pub settings: SolverSettings<S>,
     /// Newton iterations of the last successful step.
     pub last_iterations: u32,
+    /// Conjugate-gradient iterations of the last successful step (all its Newton iterations).
+    pub last_cg_iterations: u32,
 }
 
 impl<S: Scalar> Default for BackwardEuler<S> {
@@ -669,7 +862,13 @@ impl<S: Scalar> BackwardEuler<S> {
     /// Backward Euler with the given solver settings.
     #[must_use]
     pub const fn new(settings: SolverSettings<S>) -> Self {
-        Self { settings, last_iterations: 0 }
+        Self { settings, last_iterations: 0, last_cg_iterations: 0 }
+    }
+
+    /// What the last successful step's solve took (zero before the first).
+    #[must_use]
+    pub const fn last_stats(&self) -> SolveStats {
+        SolveStats { newton: self.last_iterations, cg: self.last_cg_iterations }
     }
 }
 
@@ -685,11 +884,15 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for BackwardEuler<S> {
         let Workspace { position, velocity, mass, inv_mass, scratch } = ws;
         let [vn, xn, f, r, p, dv] = buffers::<S, D, 6>(scratch, position.len())?;
         let state = Frozen { position: &*position, velocity: &*velocity, mass, inv_mass };
-        let iterations = solve(&self.settings, state, forces, dt, [&mut *vn, &mut *xn, f, r, p, dv])?;
+        let stats = solve(&self.settings, state, forces, dt, [&mut *vn, &mut *xn, f, r, p, dv])?;
         // `solve` left v' in vn and x + dt v' in xn.
         commit(position, velocity, xn, vn)?;
-        self.last_iterations = iterations;
+        (self.last_iterations, self.last_cg_iterations) = (stats.newton, stats.cg);
         Ok(())
+    }
+
+    fn solve_stats(&self) -> Option<SolveStats> {
+        Some(self.last_stats())
     }
 }
 
@@ -731,6 +934,8 @@ pub struct ImplicitMidpoint<S> {
     pub settings: SolverSettings<S>,
     /// Newton iterations of the last successful step.
     pub last_iterations: u32,
+    /// Conjugate-gradient iterations of the last successful step (all its Newton iterations).
+    pub last_cg_iterations: u32,
 }
 
 impl<S: Scalar> Default for ImplicitMidpoint<S> {
@@ -744,7 +949,13 @@ impl<S: Scalar> ImplicitMidpoint<S> {
     /// The implicit midpoint rule with the given solver settings.
     #[must_use]
     pub const fn new(settings: SolverSettings<S>) -> Self {
-        Self { settings, last_iterations: 0 }
+        Self { settings, last_iterations: 0, last_cg_iterations: 0 }
+    }
+
+    /// What the last successful step's solve took (zero before the first).
+    #[must_use]
+    pub const fn last_stats(&self) -> SolveStats {
+        SolveStats { newton: self.last_iterations, cg: self.last_cg_iterations }
     }
 }
 
@@ -760,7 +971,7 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ImplicitMidpoint<S> {
         let Workspace { position, velocity, mass, inv_mass, scratch } = ws;
         let [vm, xn, f, r, p, dv] = buffers::<S, D, 6>(scratch, position.len())?;
         let state = Frozen { position: &*position, velocity: &*velocity, mass, inv_mass };
-        let iterations = solve(&self.settings, state, forces, halve(dt)?, [&mut *vm, &mut *xn, f, r, p, dv])?;
+        let stats = solve(&self.settings, state, forces, halve(dt)?, [&mut *vm, &mut *xn, f, r, p, dv])?;
         let two = S::ONE.checked_add(S::ONE).ok_or(StepError::Overflow { particle: None })?;
         for (i, ((vm, xn), (x, v))) in
             vm.iter_mut().zip(xn.iter_mut()).zip(position.iter().zip(velocity.iter())).enumerate()
@@ -769,7 +980,11 @@ impl<S: Scalar, const D: usize> Integrator<S, D> for ImplicitMidpoint<S> {
             *vm = sub(scale(two, *vm).ok_or(overflow(i))?, *v).ok_or(overflow(i))?;
         }
         commit(position, velocity, xn, vm)?;
-        self.last_iterations = iterations;
+        (self.last_iterations, self.last_cg_iterations) = (stats.newton, stats.cg);
         Ok(())
+    }
+
+    fn solve_stats(&self) -> Option<SolveStats> {
+        Some(self.last_stats())
     }
 }

@@ -25,7 +25,7 @@ pub use contact::{Collide, ProjectionContact, Repeat, Response};
 pub use forward_euler::ForwardEuler;
 pub use guarded::Guarded;
 pub use heun::Heun;
-pub use implicit::{BackwardEuler, ImplicitMidpoint, SolverSettings};
+pub use implicit::{BackwardEuler, ImplicitMidpoint, SolveStats, SolverSettings};
 pub use midpoint::Midpoint;
 pub use rk4::Rk4;
 pub use symplectic_euler::SymplecticEuler;
@@ -199,6 +199,12 @@ pub trait Integrator<S: Scalar, const D: usize>: Scheme {
         next_velocity.iter_mut().zip(velocity).for_each(|(to, from)| *to = *from);
         let ws = Workspace { position: next_position, velocity: next_velocity, mass, inv_mass, scratch };
         self.step(ws, forces, dt)
+    }
+
+    /// What the last successful step's solve took, for schemes that solve (the implicit ones);
+    /// `None`, the default, for the others.
+    fn solve_stats(&self) -> Option<SolveStats> {
+        None
     }
 }
 

@@ -754,3 +754,55 @@ fn light_membranes_keep_to_f64_at_every_dt() {
         assert!(f < 1e-6, "f32 dt 2^-{e}: {f:.3e} from f64");
     }
 }
+
+/// A 40 x 4 sheet of linear triangles (spacing 1/4, mu = lambda = 1000, density 1, sides
+/// pinned) under a gravity of 0.02, one backward-Euler step of 1/4: in f32 the forces round by
+/// more than the load (positions up to 10 at 2^-20 resolution through elements of stiffness
+/// 1000: about 2e-2 in velocity units, against the load's `h g` = 5e-3), so no Newton iterate
+/// improves on the old velocity. That step must fail with `Unresolvable`, the state unchanged,
+/// never return the unmoved sheet; in f64 the middle node sags (-9.0e-4 after the step).
+fn sagging_strip<S: Scalar>() -> (Result<(), motes::StepError>, bool, f64) {
+    let (nx, ny) = (40_u32, 4_u32);
+    let id = |i: u32, j: u32| i * (ny + 1) + j;
+    let rest: Vec<[f64; 2]> =
+        (0..=nx).flat_map(|i| (0..=ny).map(move |j| [f64::from(i) * 0.25, f64::from(j) * 0.25])).collect();
+    let mut tris = Vec::new();
+    for i in 0..nx {
+        for j in 0..ny {
+            tris.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            tris.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    let material = Material::new(Model::Linear, s::<S>(1000.0), s::<S>(1000.0)).unwrap();
+    let fem = FiniteElements::new(material, elements::<S, 2, 3>(&rest, &tris)).unwrap();
+    let mut masses = vec![0.0; rest.len()];
+    FiniteElements::new(Material::new(Model::Linear, 1.0, 1.0).unwrap(), elements::<f64, 2, 3>(&rest, &tris))
+        .unwrap()
+        .lumped_masses(1.0, &mut masses)
+        .unwrap();
+    let particles: Vec<Particle<S, 2>> = rest
+        .iter()
+        .zip(&masses)
+        .map(|(p, &m)| {
+            let side = p[0] == 0.0 || p[0] == 10.0;
+            let p = p.map(s::<S>);
+            if side { Particle::pinned(p, [S::ZERO; 2]) } else { Particle::free(p, [S::ZERO; 2], s(m)) }.unwrap()
+        })
+        .collect();
+    let gravity = motes::Gravity::new([S::ZERO, s(-0.02)]).unwrap();
+    let mut sys = DynSystem::new(&particles, (fem, gravity)).unwrap();
+    let before: Vec<[S; 2]> = sys.positions().to_vec();
+    let result = sys.step(&mut BackwardEuler::default(), s(0.25));
+    let unchanged = sys.positions() == &before[..];
+    (result, unchanged, sys.positions()[id(20, 0) as usize][1].to_f64())
+}
+
+#[test]
+fn a_load_below_the_forces_rounding_is_an_error_not_a_still_answer() {
+    let (result, unchanged, _) = sagging_strip::<f32>();
+    assert!(matches!(result, Err(motes::StepError::Unresolvable { .. })), "{result:?}");
+    assert!(unchanged);
+    let (result, _, sag) = sagging_strip::<f64>();
+    result.unwrap();
+    assert!(sag < -8e-4 && sag > -1e-3, "f64 sag {sag}");
+}

@@ -16,7 +16,7 @@ use crate::common::s;
 use fixed::types::{I8F24, I16F16};
 use motes::{
     AnchorSpring, BackwardEuler, Drag, DynSystem, ForwardEuler, Gravity, Heun, ImplicitMidpoint, Integrator, Midpoint,
-    Particle, Rk4, Scalar, Spring, StepError, SymplecticEuler, VelocityVerlet,
+    Particle, Rk4, Scalar, SolverSettings, Spring, StepError, SymplecticEuler, VelocityVerlet,
 };
 use motes_testkit::rng::Xorshift;
 
@@ -266,8 +266,31 @@ fn deviation(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
 /// An integrator in every scalar (the implicit ones carry their scalar's settings).
 trait Scheme {
     const NAME: &'static str;
-    type For<S: Scalar>: Integrator<S, 2> + Default;
+    type For<S: Scalar>: Integrator<S, 2> + Resolved;
 }
+
+/// The scheme solved to its scalar's resolution: the implicit ones with `tolerance` zero (this
+/// suite measures rounding; the default, stated tolerance of floats is checked against f64 in
+/// cli/tests/cli.rs), the explicit ones as they are.
+trait Resolved {
+    fn resolved() -> Self;
+}
+
+macro_rules! resolved {
+    (explicit: $($t:ty),+; implicit: $($i:ident),+) => {
+        $(impl Resolved for $t {
+            fn resolved() -> Self {
+                Self::default()
+            }
+        })+
+        $(impl<S: Scalar> Resolved for $i<S> {
+            fn resolved() -> Self {
+                $i::new(SolverSettings { tolerance: S::ZERO, ..SolverSettings::default() })
+            }
+        })+
+    };
+}
+resolved!(explicit: ForwardEuler, SymplecticEuler, VelocityVerlet, Midpoint, Heun, Rk4; implicit: BackwardEuler, ImplicitMidpoint);
 
 macro_rules! scheme {
     ($($marker:ident => $name:literal, $t:ty;)+) => {
@@ -324,13 +347,13 @@ fn networks_agree_with_f64<S: Scalar>((): ()) {
             for e in [7, 8, 9] {
                 let dt = 2f64.powi(-e);
                 let case = format!("{} {} seed {seed:#x} dt 2^-{e}", I::NAME, S::NAME);
-                let (want, largest) = run_network::<f64, I::For<f64>>(&net, &mut Default::default(), dt)
+                let (want, largest) = run_network::<f64, I::For<f64>>(&net, &mut Resolved::resolved(), dt)
                     .unwrap_or_else(|err| panic!("{case}: f64: {err}"));
                 if S::IS_FIXED {
                     let range = S::from_f64(1e9).map_or(if S::NAME == "q8.24" { 128.0 } else { 32768.0 }, |_| f64::MAX);
                     assert!(largest < range / 100.0, "{case}: the f64 run reaches {largest}");
                 }
-                let (got, _) = run_network::<S, I::For<S>>(&net, &mut Default::default(), dt)
+                let (got, _) = run_network::<S, I::For<S>>(&net, &mut Resolved::resolved(), dt)
                     .unwrap_or_else(|err| panic!("{case}: {err}"));
                 let dev = deviation(&got, &want);
                 largest_dev = largest_dev.max(dev);

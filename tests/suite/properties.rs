@@ -108,14 +108,22 @@ fn check_steps<S: Scalar>(c: &Case) -> Result<(), TestCaseError> {
                 prop_assert!(
                     matches!(
                         e,
-                        StepError::NonFinite { .. } | StepError::Overflow { .. } | StepError::NotConverged { .. }
+                        StepError::NonFinite { .. }
+                            | StepError::Overflow { .. }
+                            | StepError::NotConverged { .. }
+                            | StepError::Unresolvable { .. }
                     ),
                     "{e:?}"
                 );
                 prop_assert_eq!(before, bits(&sys));
                 if S::IS_FIXED {
                     prop_assert!(
-                        matches!(e, StepError::Overflow { .. } | StepError::NotConverged { .. }),
+                        matches!(
+                            e,
+                            StepError::Overflow { .. }
+                                | StepError::NotConverged { .. }
+                                | StepError::Unresolvable { .. }
+                        ),
                         "fixed point failed with {:?}",
                         e
                     );

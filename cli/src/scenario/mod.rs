@@ -298,6 +298,24 @@ pub struct Scenario {
     pub colliders: Vec<ColliderSpec>,
     /// Particle-particle collisions (`[collisions]`).
     pub collisions: Option<CollisionsSpec>,
+    /// The implicit schemes' solver settings (`[solver]`); `None` fields keep the library's
+    /// defaults.
+    pub solver: SolverSpec,
+}
+
+/// A validated `[solver]`: each field overrides the library's `SolverSettings` default.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolverSpec {
+    /// Newton tolerance (`SolverSettings::tolerance`; zero: to the scalar's resolution).
+    pub tolerance: Option<f64>,
+    /// What a stagnated solve accepts (`SolverSettings::stall_tolerance`).
+    pub stall_tolerance: Option<f64>,
+    /// CG forcing term (`SolverSettings::cg_tolerance`).
+    pub cg_tolerance: Option<f64>,
+    /// Newton iteration cap.
+    pub newton_iterations: Option<u32>,
+    /// CG iteration cap per Newton iteration.
+    pub cg_iterations: Option<u32>,
 }
 
 /// A collider's shape.

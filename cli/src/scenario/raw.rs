@@ -24,6 +24,17 @@ pub(super) struct RawScenario {
     #[serde(default)]
     pub(super) collider: Vec<Spanned<RawCollider>>,
     pub(super) collisions: Option<Spanned<RawCollisions>>,
+    pub(super) solver: Option<Spanned<RawSolver>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawSolver {
+    pub(super) tolerance: Option<Spanned<f64>>,
+    pub(super) stall_tolerance: Option<Spanned<f64>>,
+    pub(super) cg_tolerance: Option<Spanned<f64>>,
+    pub(super) newton_iterations: Option<Spanned<i64>>,
+    pub(super) cg_iterations: Option<Spanned<i64>>,
 }
 
 #[derive(Deserialize, Debug)]

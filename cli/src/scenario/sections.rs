@@ -6,12 +6,13 @@ use toml::Spanned;
 use super::overrides::parse_error;
 use super::raw::{
     RawAnchor, RawCollider, RawCollisions, RawElement, RawLattice, RawMaterial, RawMesh, RawParticle, RawPlot,
-    RawScenario, RawSimulation, RawSpring,
+    RawScenario, RawSimulation, RawSolver, RawSpring,
 };
 use super::source::Source;
 use super::{
     AnchorSpec, ColliderSpec, CollisionsSpec, ContactMethod, Faces, LatticeElements, LatticeSpec, MaterialSpec,
-    MeshSpec, Motion, ParticleSpec, Pinned, ReadFile, ScalarKind, Scenario, ScenarioError, ShapeSpec, SpringSpec,
+    MeshSpec, Motion, ParticleSpec, Pinned, ReadFile, ScalarKind, Scenario, ScenarioError, ShapeSpec, SolverSpec,
+    SpringSpec,
 };
 use crate::meshfile::{self, Format, MeshFile};
 
@@ -86,6 +87,7 @@ pub fn parse_reading(text: &str, default_name: &str, read: ReadFile<'_>) -> Resu
         mesh,
         colliders: colliders(&src, &index, &raw.collider, dims)?,
         collisions: raw.collisions.as_ref().map(|c| collisions(&src, c)).transpose()?,
+        solver: raw.solver.as_ref().map(|c| solver(&src, c)).transpose()?.unwrap_or_default(),
         ..sim
     })
 }
@@ -224,6 +226,34 @@ fn collisions(src: &Source<'_>, raw: &Spanned<RawCollisions>) -> Result<Collisio
         restitution,
         friction: c.friction.as_ref().map_or(Ok(0.0), |v| src.non_negative(v, "collisions.friction"))?,
         passes: c.passes.as_ref().map_or(Ok(1), |p| src.count(p, "collisions.passes", 1, 100))? as u32,
+    })
+}
+
+/// `[solver]`: the implicit schemes' settings (every field optional).
+fn solver(src: &Source<'_>, raw: &Spanned<RawSolver>) -> Result<SolverSpec, ScenarioError> {
+    let c = raw.get_ref();
+    let below_one = |v: &Spanned<f64>, field: &str, zero: bool| -> Result<f64, ScenarioError> {
+        let x = if zero { src.non_negative(v, field)? } else { src.positive(v, field)? };
+        if x < 1.0 { Ok(x) } else { src.err(v.span(), field, format!("must be below 1 (got {x})")) }
+    };
+    Ok(SolverSpec {
+        tolerance: c.tolerance.as_ref().map(|v| below_one(v, "solver.tolerance", true)).transpose()?,
+        stall_tolerance: c
+            .stall_tolerance
+            .as_ref()
+            .map(|v| below_one(v, "solver.stall_tolerance", false))
+            .transpose()?,
+        cg_tolerance: c.cg_tolerance.as_ref().map(|v| below_one(v, "solver.cg_tolerance", false)).transpose()?,
+        newton_iterations: c
+            .newton_iterations
+            .as_ref()
+            .map(|v| src.count(v, "solver.newton_iterations", 1, 10_000).map(|n| n as u32))
+            .transpose()?,
+        cg_iterations: c
+            .cg_iterations
+            .as_ref()
+            .map(|v| src.count(v, "solver.cg_iterations", 1, 100_000).map(|n| n as u32))
+            .transpose()?,
     })
 }
 
@@ -409,6 +439,7 @@ fn simulation(src: &Source<'_>, raw: &Spanned<RawSimulation>, default_name: &str
         mesh: None,
         colliders: Vec::new(),
         collisions: None,
+        solver: SolverSpec::default(),
     })
 }
 

@@ -57,6 +57,7 @@ pub fn contact_steps<S: Scalar, const D: usize>(u: &mut Unstructured<'_>) -> Res
                     StepError::InvalidTimeStep
                     | StepError::Overflow { .. }
                     | StepError::NotConverged { .. }
+                    | StepError::Unresolvable { .. }
                     | StepError::CapacityExceeded { .. } => {}
                     StepError::NonFinite { particle } => {
                         assert!(!S::IS_FIXED, "fixed point reported NonFinite");

@@ -183,7 +183,10 @@ fn drive<S: Scalar, F: Force<S, D>, const D: usize>(
             Err(e) => {
                 assert_eq!(before, bits(sys), "state changed by a failed step: {e:?}");
                 match e {
-                    StepError::InvalidTimeStep | StepError::Overflow { .. } | StepError::NotConverged { .. } => {}
+                    StepError::InvalidTimeStep
+                    | StepError::Overflow { .. }
+                    | StepError::NotConverged { .. }
+                    | StepError::Unresolvable { .. } => {}
                     StepError::NonFinite { particle } => {
                         assert!(!S::IS_FIXED, "fixed point reported NonFinite");
                         assert!(particle < n);
