@@ -18,8 +18,9 @@ pub const EXACT_UNKNOWNS: usize = 120;
 pub enum Advice {
     /// The exact limit of the linearised system (its f64 build), from the step matrix.
     Exact,
-    /// The bound from the forces (conservative), in the scenario's own scalar: the system has
-    /// more than [`EXACT_UNKNOWNS`] unknowns.
+    /// The bound from the forces (conservative), in the scenario's own scalar (on its f64
+    /// build when a fixed-point scalar cannot hold the stiffness sums): the system has more
+    /// than [`EXACT_UNKNOWNS`] unknowns.
     Bound {
         /// The system's unknowns.
         unknowns: usize,
@@ -48,7 +49,16 @@ pub fn advise(scenario: &Scenario) -> Result<Limits, ScenarioError> {
             if unknowns <= EXACT_UNKNOWNS {
                 table.wide = Some(build::build::<f64, D>(scenario)?.0);
             } else {
-                table.bounds = Some(sys.stability_bounds().map_err(failed)?);
+                // A fixed-point system whose stiffness sums leave the format (a stiff Q16.16
+                // membrane) is bounded on its f64 build: the same physics, and the bound is a
+                // property of it, not of the scalar's arithmetic.
+                let bounds = match sys.stability_bounds() {
+                    Err(motes::StepError::Overflow { .. }) if S::IS_FIXED => {
+                        build::build::<f64, D>(scenario)?.0.stability_bounds().map_err(failed)?
+                    }
+                    other => other.map_err(failed)?,
+                };
+                table.bounds = Some(bounds);
             }
             integrators::each::<S, D, _>(&mut table);
             if let Some(e) = table.error {

@@ -316,6 +316,16 @@ fn check_advise_compare() {
         .assert()
         .success()
         .stdout(predicate::str::contains("q16.16").and(predicate::str::contains("FAILED at sub-step 0")));
+    // a Q16.16 membrane whose stiffness sums leave the format gets the bound of its f64 build
+    // (5.2086e-6 for Forward Euler, as `advise` gives the same membrane in f64), not an
+    // overflow of the advisor's own arithmetic
+    motes()
+        .arg("advise")
+        .arg(scenario("membrane-stretch1"))
+        .args(["--set", "simulation.scalar=\"q16.16\"", "--set", "material.mu=1e4", "--set", "material.lambda=1e4"])
+        .assert()
+        .success()
+        .stdout(predicate::str::is_match(r"forward-euler +5\.2[0-9]+e-6  dt OUTSIDE").unwrap());
 }
 
 /// With `--set`, errors still name lines of the original file, or the option itself.

@@ -244,6 +244,76 @@ impl<S: Scalar> Material<S> {
         self.differential_at(&self.linearisation(f)?, f, df)
     }
 
+    /// Floats: [`Material::differential_at`] in a frame, the same operations in straight-line
+    /// scalar code (float operations never fail; an `Option` of a matrix is kept in memory and
+    /// read back by vector loads that stall, see `Simplex::float_gradient`).
+    #[inline(always)]
+    fn float_frame_differential<const D: usize>(&self, k: &Frame<S, D>, df: &Matrix<S, D>) -> Matrix<S, D> {
+        let op = |x: Option<S>| x.unwrap_or(S::ZERO);
+        let at = |m: &Matrix<S, D>, r: usize, c: usize| matrix::at(m, r, c);
+        let mul = |a: &Matrix<S, D>, b: &Matrix<S, D>, ta: bool, tb: bool| {
+            let mut out = [[S::ZERO; D]; D];
+            for (r, row) in out.iter_mut().enumerate() {
+                for (c, o) in row.iter_mut().enumerate() {
+                    let mut acc = S::ZERO;
+                    for j in 0..D {
+                        let x = if ta { at(a, j, r) } else { at(a, r, j) };
+                        let y = if tb { at(b, c, j) } else { at(b, j, c) };
+                        acc = op(acc.checked_add(op(x.checked_mul(y))));
+                    }
+                    *o = acc;
+                }
+            }
+            out
+        };
+        let g = mul(&mul(&k.u, df, true, false), &k.v, false, false);
+        let diagonal: [S; D] = core::array::from_fn(|i| at(&g, i, i));
+        let dot = |a: &[S; D], b: &[S; D]| {
+            let mut acc = S::ZERO;
+            for (a, b) in a.iter().zip(b) {
+                acc = op(acc.checked_add(op(a.checked_mul(*b))));
+            }
+            acc
+        };
+        let mut dp = [[S::ZERO; D]; D];
+        match &k.block {
+            Block::RankOne { d, a } => {
+                let along = op(self.lambda.checked_mul(dot(a, &diagonal)));
+                for (i, row) in dp.iter_mut().enumerate() {
+                    if let (Some(o), Some(&di), Some(&gi), Some(&ai)) =
+                        (row.get_mut(i), d.get(i), diagonal.get(i), a.get(i))
+                    {
+                        *o = op(op(di.checked_mul(gi)).checked_add(op(along.checked_mul(ai))));
+                    }
+                }
+            }
+            Block::Full(m) => {
+                for (i, row) in dp.iter_mut().enumerate() {
+                    if let (Some(o), Some(mi)) = (row.get_mut(i), m.get(i)) {
+                        *o = dot(mi, &diagonal);
+                    }
+                }
+            }
+        }
+        let half = op(S::from_f64(0.5));
+        for (n, &(i, j)) in matrix::pairs::<D>().iter().enumerate() {
+            let (gij, gji) = (at(&g, i, j), at(&g, j, i));
+            let sym =
+                op(op(op(gij.checked_add(gji)).checked_mul(half))
+                    .checked_mul(k.sym.get(n).copied().unwrap_or(S::ZERO)));
+            let anti =
+                op(op(op(gij.checked_sub(gji)).checked_mul(half))
+                    .checked_mul(k.anti.get(n).copied().unwrap_or(S::ZERO)));
+            if let Some(o) = dp.get_mut(i).and_then(|r| r.get_mut(j)) {
+                *o = op(sym.checked_add(anti));
+            }
+            if let Some(o) = dp.get_mut(j).and_then(|r| r.get_mut(i)) {
+                *o = op(sym.checked_sub(anti));
+            }
+        }
+        mul(&mul(&k.u, &dp, false, false), &k.v, false, true)
+    }
+
     /// What the stress differential of a nonlinear model needs at `F`: the closed form (a St.
     /// Venant-Kirchhoff or neo-Hookean triangle whose exact derivative is definite,
     /// [`Material::definite_in_2d`]) or the [`Frame`]. `None` for the linear model or on
@@ -283,6 +353,9 @@ impl<S: Scalar> Material<S> {
                 return matrix::add(&sum, &matrix::scale(volumetric, &inv_t)?);
             }
         };
+        if !S::IS_FIXED {
+            return Some(self.float_frame_differential(k, df));
+        }
         let g = matrix::mul(&matrix::mul(&matrix::transpose(&k.u), df)?, &k.v)?;
         let mut dp = [[S::ZERO; D]; D];
         let diagonal: [S; D] = core::array::from_fn(|i| g.get(i).and_then(|r| r.get(i)).copied().unwrap_or(S::ZERO));
