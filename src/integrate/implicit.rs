@@ -60,7 +60,7 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// iterations; it never returns an iterate whose residual grew out of the rounding floor (an
 /// inexact Newton step is fine: the Newton test above decides). Small enough: in floats, every
 /// component of the linear residual in velocity units (`r_i / m_i`) at most
-/// `max(goal / 4, eta |R|)`, `goal` the Newton tolerance above and `eta` a forcing term
+/// `max(goal / 2, eta |R|)`, `goal` the Newton tolerance above and `eta` a forcing term
 /// (Eisenstat and Walker's second choice): `cg_tolerance` at the first Newton iteration, then
 /// `0.9 (|R_k| / |R_k-1|)^2` capped by `cg_tolerance`. A linear force converges in one Newton
 /// iteration; a nonlinear one is solved loosely while Newton is far from the solution. In fixed
@@ -69,10 +69,10 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// Accuracy: floats as stated above (tests/suite/numerics.rs: on random nonlinear networks,
 /// f32 and Q8.24 within 5e-6 and Q16.16 within 1.5e-3 of f64, as the explicit schemes are;
 /// `benches/implicit.sh`: the 40 x 40 membrane `scenarios/membrane-stretch1.toml` in f32 is
-/// within 1.1e-6 of f64 solved to rounding over its first 10 steps).
+/// within 2.2e-6 of f64 solved to rounding over its first 10 steps).
 ///
-/// Cost (`benches/implicit.sh`, `motes run --verbose`): that membrane takes 1.0 Newton and
-/// about 16 CG iterations a step in f32 with the defaults (10 Newton and 78 CG iterations when
+/// Cost (`benches/implicit.sh`, `motes run --verbose`): that membrane takes 1.1 Newton and
+/// 15.6 CG iterations a step in f32 with the defaults (10 Newton and 78 CG iterations when
 /// floats iterated to their resolution).
 ///
 /// # Examples
@@ -111,8 +111,9 @@ impl<S: Scalar> Default for SolverSettings<S> {
     /// 100 Newton and 200 CG iterations (a stiff spring with rest length, compressed during the
     /// iteration, has its Jacobian clamped and can need dozens). Tolerances, with `eps` the
     /// scalar's resolution at 1: floats stop at `eps^(3/4)` (f64 1.8e-12, f32 6.4e-6: the
-    /// membrane of `benches/implicit.sh` 1.1e-6 from f64 in f32, where `eps^(2/3)`, 2.4e-5,
-    /// gave 8.1e-6), accept `eps^(2/3)` at stagnation (f64 3.7e-11, f32 2.4e-5), and cap the
+    /// membrane of `benches/implicit.sh` 2.2e-6 from f64 in f32, where `eps^(2/3)`, 2.4e-5,
+    /// gave 8.1e-6 with CG stopped at a quarter of it), accept `eps^(2/3)` at stagnation
+    /// (f64 3.7e-11, f32 2.4e-5), and cap the
     /// forcing term at `eps^(1/2)` (f32 3.5e-4: on that membrane and its corotated twin fewer
     /// CG iterations in all than a looser 0.1 or 0.01); fixed point iterates to its resolution,
     /// accepts 64 `eps` at stagnation (Q16.16 9.8e-4), the rounding noise of a residual summed
@@ -358,7 +359,7 @@ impl<S: Scalar> Acceptance<'_, S> {
 }
 
 /// Floats: the velocity residual at which the linear solve of a Newton iteration stops,
-/// `max(goal / 4, eta |R|)`, with the forcing term `eta` (Eisenstat and Walker's second choice)
+/// `max(goal / 2, eta |R|)`, with the forcing term `eta` (Eisenstat and Walker's second choice)
 /// `cg_tolerance` at the first iteration, then `0.9 (|R_k| / |R_k-1|)^2` capped by it: loose far
 /// from the solution, tight where Newton converges fast (a linear force: one Newton iteration).
 fn forcing<S: Scalar>(settings: &SolverSettings<S>, goal: S, worst: S, previous: Option<S>) -> Result<S, StepError> {
@@ -368,9 +369,9 @@ fn forcing<S: Scalar>(settings: &SolverSettings<S>, goal: S, worst: S, previous:
         Some(e) if e < settings.cg_tolerance => e,
         _ => settings.cg_tolerance,
     };
-    let quarter = crate::vector::half(crate::vector::half(goal).ok_or(none)?).ok_or(none)?;
+    let half = crate::vector::half(goal).ok_or(none)?;
     let forced = eta.checked_mul(worst).ok_or(none)?;
-    Ok(if forced > quarter { forced } else { quarter })
+    Ok(if forced > half { forced } else { half })
 }
 
 /// The rounding of the force itself in velocity units, `max_i h eps_x B_i / m_i`: the start
