@@ -211,8 +211,15 @@ fn geometry<S: Scalar, const D: usize>(shape: Shape<S, D>, x: [S; D]) -> Option<
             let depth = distance.checked_neg()?;
             // The plane's point plus the offset's tangential part: exact along an axis normal,
             // and rounded to the offset's scale, not to that of `x` far from the origin.
-            let surface = add(point, add_scaled(offset, depth, normal)?)?;
-            Some(Some(Contact { point: surface, normal, depth }))
+            let tangent = add_scaled(offset, depth, normal)?;
+            // Far below the plane that sum cancels and keeps a normal part of the depth's
+            // rounding (in floats `eps` times the depth, in fixed point the normal's rounding
+            // times it), which can exceed the tangential part itself. A second pass removes
+            // what is left below the plane, so that the point is on the surface to the
+            // rounding of its own scale; near the plane the remainder is zero or a last bit.
+            let below = dot(tangent, normal)?;
+            let tangent = if below < S::ZERO { add_scaled(tangent, below.checked_neg()?, normal)? } else { tangent };
+            Some(Some(Contact { point: add(point, tangent)?, normal, depth }))
         }
         Shape::Sphere { centre, radius, keep } => {
             let offset = sub(x, centre)?;
