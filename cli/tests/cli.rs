@@ -618,6 +618,39 @@ fn verbose_names_the_kernel() {
 /// (`benches/implicit.sh` measures 1.1e-6; iterating f32 to its resolution too gives about 2e-7),
 /// and `--verbose` reports the iterations. Bad `[solver]` values are usage errors naming the
 /// field.
+/// The corotated plate softened to `mu = 100` at twice its step: the elements in compression
+/// make the Newton direction's definite Jacobian too stiff, and without the line search on
+/// the merit's slope f64 stalled at sub-step 10. Both scalars converge over the whole run and
+/// agree: f32's Newton tolerance (6.4e-6 relative per step) over 75 damped steps gives 4.4e-6
+/// measured; the bound is 1e-4.
+#[test]
+fn a_compressed_corotated_plate_converges_at_twice_its_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |scalar: &str| {
+        let csv = dir.path().join(format!("{scalar}.csv"));
+        let out = motes()
+            .args(["run", "--quiet", "--set", "material.mu=100", "--set", "simulation.dt=0.04"])
+            .args(["--set", "simulation.steps=75", "--set"])
+            .arg(format!("simulation.scalar=\"{scalar}\""))
+            .arg("--csv")
+            .arg(&csv)
+            .arg(scenario("gmsh-plate"))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{scalar}: {}", String::from_utf8_lossy(&out.stderr));
+        csv_rows(&csv)
+    };
+    let (a, b) = (run("f64"), run("f32"));
+    assert_eq!(a.len(), b.len());
+    let mut worst = 0.0_f64;
+    for (ra, rb) in a.iter().zip(&b) {
+        for k in 3..5 {
+            worst = worst.max((ra[k].parse::<f64>().unwrap() - rb[k].parse::<f64>().unwrap()).abs());
+        }
+    }
+    assert!(worst <= 1e-4 && worst > 0.0, "f32 against f64: {worst:e}");
+}
+
 #[test]
 fn implicit_solver_defaults_are_accurate_and_reported() {
     let dir = tempfile::tempdir().unwrap();

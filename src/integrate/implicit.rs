@@ -47,6 +47,18 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 ///   positions far from the origin among stiff elements, whose forces round by as much as the
 ///   load).
 ///
+/// Each Newton correction is a line search on the merit `|v' - v|_M^2 / 2 + U(x + h v')` (the
+/// incremental potential where the forces have one) through its slope along the correction,
+/// `dv . M R`, which needs no energy: a trial that increased the largest residual is halved
+/// (up to 8 times) unless, in floats, the merit still falls at its end and the residual is
+/// above the force's rounding floor; in floats a full step that reduced the residual but whose
+/// slope at its end is above half that at its start (`dv . A dv`, from CG) is stretched by 2,
+/// 4 or 8 (the power of two below the zero of the slope's linear model), and kept when it
+/// reduces the residual further. Trials count as Newton iterations. On the corotated plate
+/// `scenarios/gmsh-plate.toml` with `mu = 100`, f64 backward Euler then converges at `dt`
+/// 0.02 to 0.16 (it stalled from 0.04 without the slope), f32 at 0.02 and 0.04; with
+/// `mu = 200`, f64 and f32 at 0.02 and 0.04.
+///
 /// A stagnated solve above `stall_tolerance`, or more than `newton_iterations` iterations
 /// (halvings of a Newton step that increased the residual count as iterations) with a residual
 /// above `stall_tolerance`, fail with [`StepError::NotConverged`] and the state is unchanged.
@@ -187,21 +199,21 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     // Residual at the last accepted iterate, and halvings of the current Newton step so far.
     let mut accepted: Option<S> = None;
     let mut halvings = 0;
+    let mut search = Stretch { slope: None, stretched: None };
     // The last Newton correction was within the scalar's resolution of zero.
     let mut resolved = false;
     // Newton steps in a row that did not reduce the residual.
     let mut stalls = 0;
     // The force's rounding floor (see `Acceptance`), computed when first asked.
     let mut floor: Option<S> = None;
-    let mut initial: Option<S> = None;
-    let mut acceptable = |best: S, speed: S, load: Option<S>, scratch: &mut [[S; D]]| {
-        Acceptance { settings, best, speed, load }
-            .decide(|| *floor.get_or_insert_with(|| force_noise(frozen, forces, h, scratch)))
+    // The first iterate's residual (the load's) and the smallest of any iterate.
+    let (mut initial, mut lowest): (Option<S>, Option<S>) = (None, None);
+    let noise = |floor: &mut Option<S>, scratch: &mut [[S; D]]| {
+        *floor.get_or_insert_with(|| force_noise(frozen, forces, h, scratch))
     };
     // Floats: the Newton tolerance in velocity units at this iterate, and the residual of the
     // last accepted iterate before the current one (for the forcing term).
-    let mut goal = S::ZERO;
-    let mut previous: Option<S> = None;
+    let (mut goal, mut previous): (S, Option<S>) = (S::ZERO, None);
     for iteration in 0..=settings.newton_iterations {
         let worst = match residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r]) {
             Ok((worst, speed)) => {
@@ -211,10 +223,11 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
                 let last = iteration == settings.newton_iterations;
                 goal = settings.tolerance.checked_mul(speed).ok_or(none)?;
                 let load = *initial.get_or_insert(worst);
+                lowest = Some(lowest.map_or(worst, |l| if worst < l { worst } else { l }));
                 if resolved
                     || worst == S::ZERO
                     || worst <= goal
-                    || (last && acceptable(worst, speed, Some(load), &mut *p)?)
+                    || (last && accepts(settings, [worst, speed], [lowest, Some(load)], || noise(&mut floor, &mut *p))?)
                 {
                     return Ok(SolveStats { newton: iteration, cg: cg_total });
                 }
@@ -247,14 +260,12 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             let speed = speed_of(vn).ok_or(none)?;
             let resolution = largest(dv).is_some_and(|l| l <= S::EPSILON.checked_mul(speed).unwrap_or(l));
             if stalls >= 4 || resolution {
-                if acceptable(best, speed, initial, &mut *p)? {
+                if accepts(settings, [best, speed], [lowest, initial], || noise(&mut floor, &mut *p))? {
                     if worst.is_some_and(|w| w <= best) {
                         return Ok(SolveStats { newton: iteration, cg: cg_total });
                     }
                     // back to the accepted iterate (`vn` is it plus the current correction)
-                    for (vn, dv) in vn.iter_mut().zip(dv.iter()) {
-                        *vn = sub(*vn, *dv).unwrap_or(*vn);
-                    }
+                    lengthen(vn, dv, S::ZERO.checked_sub(S::ONE).ok_or(none)?)?;
                     residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r])?;
                     return Ok(SolveStats { newton: iteration, cg: cg_total });
                 }
@@ -263,14 +274,25 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
                 }
             }
         }
-        if accepted.is_some() && increased && halvings < 8 {
+        // Floats: the slope of the merit along the correction at this trial, `dv . M R`
+        // (`M R` is minus the gradient of the incremental potential `|v' - v|_M^2 / 2 + U(x')`
+        // for forces that have one). A trial that increased the largest residual component
+        // while the merit still falls at its end is kept, not halved, when the residual it
+        // started from is above the force's rounding floor (below it the slope's sign is
+        // noise): a corotated sheet in compression, whose Jacobian's definite part leaves that
+        // component to later iterations, otherwise halves every step to 1/256 and stalls.
+        let descending = increased
+            && !S::IS_FIXED
+            && worst.is_some()
+            && dot_all(dv, r).is_ok_and(|g| g >= S::ZERO)
+            && accepted.is_some_and(|a| a > noise(&mut floor, &mut *p));
+        // Floats: a full step that went less than half way to the merit's minimum is stretched
+        if search.moved(worst, accepted, vn, dv, r)? {
+            continue;
+        }
+        if accepted.is_some() && increased && halvings < 8 && !descending {
             halvings += 1;
-            for (i, (vn, dv)) in vn.iter_mut().zip(dv.iter_mut()).enumerate() {
-                for (v, d) in vn.iter_mut().zip(dv.iter_mut()) {
-                    *d = crate::vector::half(*d).ok_or(overflow(i))?;
-                    *v = v.checked_sub(*d).ok_or(overflow(i))?;
-                }
-            }
+            retreat_half(vn, dv)?;
             continue;
         }
         // Eight halvings did not make the iterate computable: the solver cannot go on.
@@ -289,13 +311,15 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             let cx = S::ZERO.checked_sub(hs.checked_mul(h).ok_or(none)?).ok_or(none)?;
             let cv = S::ZERO.checked_sub(hs).ok_or(none)?;
             let goal = target.map(|t| (t, frozen.inv_mass));
-            let taken = conjugate_gradient(settings, state, forces, (cx, cv, factor), goal, [r, p, f, dv])?;
+            let (taken, curvature) =
+                conjugate_gradient(settings, state, forces, (cx, cv, factor), goal, [r, p, f, dv])?;
             cg_total = cg_total.saturating_add(taken);
             rescale(dv, -exponent)?;
-            Ok(taken)
+            Ok((taken, curvature))
         };
         // a correction beyond the format is a Newton step that cannot be taken
-        let taken = linear().map_err(|e| if matches!(e, StepError::Overflow { .. }) { not_converged } else { e })?;
+        let (taken, curvature) =
+            linear().map_err(|e| if matches!(e, StepError::Overflow { .. }) { not_converged } else { e })?;
         // A correction of at most one unit of resolution (relative to the speed, in floats)
         // from a solve that took a step: the iterate after it cannot be improved in this
         // scalar, whatever its residual's rounding floor is.
@@ -305,8 +329,101 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         if !correct(vn, dv)? {
             return Err(not_converged);
         }
+        search.slope = (!S::IS_FIXED && curvature > S::ZERO).then_some(curvature);
     }
     Err(StepError::NotConverged { iterations: settings.newton_iterations })
+}
+
+/// Floats: the stretch of a full Newton step that reduced the residual but went less than half
+/// way to the merit's minimum along it (its slope at the end above half that at the start,
+/// `dv . A dv` from CG): by the power of two below the zero of the slope's linear model (at
+/// most 8). The definite part of a corotated Jacobian is stiffer than the elements in
+/// compression, and Newton then creeps (a sagging plate: steps a sixth of the way, 100
+/// iterations not enough). The stretched trial is kept when its largest residual is below the
+/// full step's, else the full step is.
+struct Stretch<S> {
+    /// The merit's slope at the start of the correction just made (`dv . A dv`).
+    slope: Option<S>,
+    /// A stretched trial's power of two and the full step's residual.
+    stretched: Option<(i32, S)>,
+}
+
+impl<S: Scalar> Stretch<S> {
+    /// Given the trial's residual `worst` (and `r`), and that of the iterate it started from,
+    /// moves the trial (`vn`, `dv`) to the stretched one or back to the full step: `true` when
+    /// it did (the trial is to be evaluated again).
+    fn moved<const D: usize>(
+        &mut self,
+        worst: Option<S>,
+        accepted: Option<S>,
+        vn: &mut [[S; D]],
+        dv: &mut [[S; D]],
+        r: &[[S; D]],
+    ) -> Result<bool, StepError> {
+        let none = StepError::Overflow { particle: None };
+        if let Some((k, full)) = self.stretched.take() {
+            if worst.is_none_or(|w| w >= full) {
+                lengthen(vn, dv, S::from_f64(libm::ldexp(1.0, -k) - 1.0).ok_or(none)?)?;
+                return Ok(true);
+            }
+        } else if let (Some(start), Some(w), Some(a)) = (self.slope.take(), worst, accepted)
+            && let Some(k) = stretch(start, dot_all(dv, r).unwrap_or(S::ZERO)).filter(|_| w < a)
+        {
+            lengthen(vn, dv, S::from_f64(libm::ldexp(1.0, k) - 1.0).ok_or(none)?)?;
+            self.stretched = Some((k, w));
+            return Ok(true);
+        }
+        Ok(false)
+    }
+}
+
+/// The power of two `k` (1 to 3) by which a full Newton step is stretched when the merit's
+/// slope along it at its end (`end`) is above half that at its start (`start`): the largest
+/// `2^k` at most the zero of the slope's linear model, `start / (start - end)` (8 when the
+/// slope does not fall). `None` when the step went at least half way.
+fn stretch<S: Scalar>(start: S, end: S) -> Option<i32> {
+    if end <= crate::vector::half(start)? {
+        return None;
+    }
+    let zero = if end < start { start.to_f64() / (start.to_f64() - end.to_f64()) } else { 8.0 };
+    Some(if zero >= 8.0 {
+        3
+    } else if zero >= 4.0 {
+        2
+    } else {
+        1
+    })
+}
+
+/// `dv` halved and `vn` moved back by the half: the trial half as far along its correction.
+fn retreat_half<S: Scalar, const D: usize>(vn: &mut [[S; D]], dv: &mut [[S; D]]) -> Result<(), StepError> {
+    for (i, (vn, dv)) in vn.iter_mut().zip(dv.iter_mut()).enumerate() {
+        for (v, d) in vn.iter_mut().zip(dv.iter_mut()) {
+            *d = crate::vector::half(*d).ok_or(overflow(i))?;
+            *v = v.checked_sub(*d).ok_or(overflow(i))?;
+        }
+    }
+    Ok(())
+}
+
+/// [`Acceptance::decide`] for `[best, speed]` and `[lowest, load]` (`lowest` defaults to `best`).
+fn accepts<S: Scalar>(
+    settings: &SolverSettings<S>,
+    [best, speed]: [S; 2],
+    [lowest, load]: [Option<S>; 2],
+    noise: impl FnOnce() -> S,
+) -> Result<bool, StepError> {
+    Acceptance { settings, best, lowest: lowest.unwrap_or(best), speed, load }.decide(noise)
+}
+
+/// `vn += c dv` and `dv += c dv`: the trial moved along its correction.
+fn lengthen<S: Scalar, const D: usize>(vn: &mut [[S; D]], dv: &mut [[S; D]], c: S) -> Result<(), StepError> {
+    for (i, (vn, dv)) in vn.iter_mut().zip(dv.iter_mut()).enumerate() {
+        let extra = scale(c, *dv).ok_or(overflow(i))?;
+        *vn = crate::vector::add(*vn, extra).ok_or(overflow(i))?;
+        *dv = crate::vector::add(*dv, extra).ok_or(overflow(i))?;
+    }
+    Ok(())
 }
 
 /// `v' + dv` into `vn`, with `dv` halved (up to 8 times) until the sum fits: a step that
@@ -337,20 +454,22 @@ fn correct<S: Scalar, const D: usize>(vn: &mut [[S; D]], dv: &mut [[S; D]]) -> R
 struct Acceptance<'a, S> {
     settings: &'a SolverSettings<S>,
     best: S,
+    /// The smallest residual of any iterate of the solve.
+    lowest: S,
     speed: S,
     load: Option<S>,
 }
 
 impl<S: Scalar> Acceptance<'_, S> {
     fn decide(self, noise: impl FnOnce() -> S) -> Result<bool, StepError> {
-        let Self { settings, best, speed, load } = self;
+        let Self { settings, best, lowest, speed, load } = self;
         if best <= settings.stall_tolerance.checked_mul(speed).ok_or(StepError::Overflow { particle: None })? {
             return Ok(true);
         }
         if best > noise() {
             return Ok(false);
         }
-        if load.is_some_and(|l| best < l) {
+        if load.is_some_and(|l| lowest < l) {
             Ok(true)
         } else {
             Err(StepError::Unresolvable { iterations: settings.newton_iterations })
@@ -549,10 +668,12 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     operator: (S, S, S),
     target: Option<(S, &[S])>,
     [r, p, ap, dv]: [&mut [[S; D]]; 4],
-) -> Result<u32, StepError> {
+) -> Result<(u32, S), StepError> {
     let none = StepError::Overflow { particle: None };
     dv.fill([S::ZERO; D]);
     let mut taken = 0;
+    // floats: `dv . A dv` of the iterate, summed as `alpha rr` over the iterations taken
+    let mut curvature = S::ZERO;
     // CG is linear in the right-hand side: scale it by 2^k so that its largest component is in
     // [1/2, 1), solve, and scale back. Exact for floats (powers of two); in fixed point it keeps
     // the inner products (sums of squares) from underflowing to zero, and in floats from
@@ -628,6 +749,9 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             *r = add_scaled(*r, neg_alpha, *ap).ok_or(overflow(i))?;
         }
         taken += 1;
+        if !S::IS_FIXED {
+            curvature = alpha.checked_mul(rr).and_then(|c| curvature.checked_add(c)).unwrap_or(curvature);
+        }
         slowest = worst;
         if weights.is_some() {
             tracked = Some(largest_next);
@@ -651,7 +775,10 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         }
     }
     rescale(dv, -doublings)?;
-    Ok(taken)
+    if !S::IS_FIXED {
+        curvature = S::from_f64(libm::ldexp(curvature.to_f64(), -2 * doublings)).unwrap_or(S::ZERO);
+    }
+    Ok((taken, curvature))
 }
 
 /// The CG residual, direction, product buffer and iterate of a trial iteration.
