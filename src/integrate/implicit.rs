@@ -52,12 +52,14 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// `dv . M R`, which needs no energy: a trial that increased the largest residual is halved
 /// (up to 8 times) unless, in floats, the merit still falls at its end and the residual is
 /// above the force's rounding floor; in floats a full step that reduced the residual but whose
-/// slope at its end is above half that at its start (`dv . A dv`, from CG) is stretched by 2,
-/// 4 or 8 (the power of two below the zero of the slope's linear model), and kept when it
-/// reduces the residual further. Trials count as Newton iterations. On the corotated plate
+/// slope at its end is above half that at its start (`dv . A dv`, from CG) is stretched by 2
+/// or 4 (the power of two below the zero of the slope's linear model, at most 4: 8 overshot
+/// more often than not on the plate below), and kept when it reduces the residual further. Trials count as Newton iterations. On the corotated plate
 /// `scenarios/gmsh-plate.toml` with `mu = 100`, f64 backward Euler then converges at `dt`
 /// 0.02 to 0.16 (it stalled from 0.04 without the slope), f32 at 0.02 and 0.04; with
-/// `mu = 200`, f64 and f32 at 0.02 and 0.04.
+/// `mu = 200`, f64 at 0.02 to 0.08 (it stalled from 0.04) and f32 at 0.02 and 0.04. Where it
+/// does not, f64 reaches the iteration cap and f32 stalls within its forces' rounding with a
+/// residual above its load's (`Unresolvable`).
 ///
 /// A stagnated solve above `stall_tolerance`, or more than `newton_iterations` iterations
 /// (halvings of a Newton step that increased the residual count as iterations) with a residual
@@ -377,22 +379,16 @@ impl<S: Scalar> Stretch<S> {
     }
 }
 
-/// The power of two `k` (1 to 3) by which a full Newton step is stretched when the merit's
+/// The power of two `k` (1 or 2) by which a full Newton step is stretched when the merit's
 /// slope along it at its end (`end`) is above half that at its start (`start`): the largest
-/// `2^k` at most the zero of the slope's linear model, `start / (start - end)` (8 when the
+/// `2^k` at most the zero of the slope's linear model, `start / (start - end)` (4 when the
 /// slope does not fall). `None` when the step went at least half way.
 fn stretch<S: Scalar>(start: S, end: S) -> Option<i32> {
     if end <= crate::vector::half(start)? {
         return None;
     }
-    let zero = if end < start { start.to_f64() / (start.to_f64() - end.to_f64()) } else { 8.0 };
-    Some(if zero >= 8.0 {
-        3
-    } else if zero >= 4.0 {
-        2
-    } else {
-        1
-    })
+    let zero = if end < start { start.to_f64() / (start.to_f64() - end.to_f64()) } else { 4.0 };
+    Some(if zero >= 4.0 { 2 } else { 1 })
 }
 
 /// `dv` halved and `vn` moved back by the half: the trial half as far along its correction.
