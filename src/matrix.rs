@@ -29,6 +29,33 @@ pub(crate) fn mul<S: Scalar, const D: usize>(a: &Matrix<S, D>, b: &Matrix<S, D>)
     Some(out)
 }
 
+/// Floats: `op(a) op(b)`, `op` the transpose where asked (`ta`, `tb`), each entry summed in
+/// index order as [`mul`] sums it. Float operations never fail, so the product is returned
+/// as it is, not in an `Option` (which the float element paths avoid: a matrix in one is
+/// kept in memory and read back by vector loads that stall).
+#[inline(always)]
+pub(crate) fn mul_float<S: Scalar, const D: usize>(
+    a: &Matrix<S, D>,
+    b: &Matrix<S, D>,
+    ta: bool,
+    tb: bool,
+) -> Matrix<S, D> {
+    let op = |x: Option<S>| x.unwrap_or(S::ZERO);
+    let mut out = [[S::ZERO; D]; D];
+    for (r, row) in out.iter_mut().enumerate() {
+        for (c, o) in row.iter_mut().enumerate() {
+            let mut acc = S::ZERO;
+            for j in 0..D {
+                let x = if ta { at(a, j, r) } else { at(a, r, j) };
+                let y = if tb { at(b, c, j) } else { at(b, j, c) };
+                acc = op(acc.checked_add(op(x.checked_mul(y))));
+            }
+            *o = acc;
+        }
+    }
+    out
+}
+
 /// `a^T`.
 #[inline]
 pub(crate) fn transpose<S: Scalar, const D: usize>(a: &Matrix<S, D>) -> Matrix<S, D> {

@@ -251,22 +251,7 @@ impl<S: Scalar> Material<S> {
     fn float_frame_differential<const D: usize>(&self, k: &Frame<S, D>, df: &Matrix<S, D>) -> Matrix<S, D> {
         let op = |x: Option<S>| x.unwrap_or(S::ZERO);
         let at = |m: &Matrix<S, D>, r: usize, c: usize| matrix::at(m, r, c);
-        let mul = |a: &Matrix<S, D>, b: &Matrix<S, D>, ta: bool, tb: bool| {
-            let mut out = [[S::ZERO; D]; D];
-            for (r, row) in out.iter_mut().enumerate() {
-                for (c, o) in row.iter_mut().enumerate() {
-                    let mut acc = S::ZERO;
-                    for j in 0..D {
-                        let x = if ta { at(a, j, r) } else { at(a, r, j) };
-                        let y = if tb { at(b, c, j) } else { at(b, j, c) };
-                        acc = op(acc.checked_add(op(x.checked_mul(y))));
-                    }
-                    *o = acc;
-                }
-            }
-            out
-        };
-        let g = mul(&mul(&k.u, df, true, false), &k.v, false, false);
+        let g = matrix::mul_float(&matrix::mul_float(&k.u, df, true, false), &k.v, false, false);
         let diagonal: [S; D] = core::array::from_fn(|i| at(&g, i, i));
         let dot = |a: &[S; D], b: &[S; D]| {
             let mut acc = S::ZERO;
@@ -311,7 +296,7 @@ impl<S: Scalar> Material<S> {
                 *o = op(sym.checked_sub(anti));
             }
         }
-        mul(&mul(&k.u, &dp, false, false), &k.v, false, true)
+        matrix::mul_float(&matrix::mul_float(&k.u, &dp, false, false), &k.v, false, true)
     }
 
     /// What the stress differential of a nonlinear model needs at `F`: the closed form (a St.
@@ -803,17 +788,7 @@ impl<S: Scalar, const D: usize> Simplex<S, D> {
                 }
             }
         }
-        let mut out = [[S::ZERO; D]; D];
-        for (r, row) in out.iter_mut().enumerate() {
-            for (c, o) in row.iter_mut().enumerate() {
-                let mut acc = S::ZERO;
-                for k in 0..D {
-                    acc = op(acc.checked_add(op(matrix::at(&ds, r, k).checked_mul(matrix::at(&self.dm_inv, k, c)))));
-                }
-                *o = acc;
-            }
-        }
-        Ok(out)
+        Ok(matrix::mul_float(&ds, &self.dm_inv, false, false))
     }
 
     /// Floats only: adds `-P G` to the nodes (column `k` to node `k + 1`, minus their sum to
@@ -850,14 +825,12 @@ impl<S: Scalar, const D: usize> Simplex<S, D> {
     #[inline(always)]
     fn float_scatter(&self, p: &Matrix<S, D>, out: &mut [[S; D]]) -> Result<(), StepError> {
         let op = |x: Option<S>| x.unwrap_or(S::ZERO);
+        let pg = matrix::mul_float(p, &self.g, false, false);
         let mut sum = [S::ZERO; D];
         for k in 0..D {
             let o = slot(out, self.node(k + 1))?;
             for (r, (o, s)) in o.iter_mut().zip(sum.iter_mut()).enumerate() {
-                let mut acc = S::ZERO;
-                for j in 0..D {
-                    acc = op(acc.checked_add(op(matrix::at(p, r, j).checked_mul(matrix::at(&self.g, j, k)))));
-                }
+                let acc = matrix::at(&pg, r, k);
                 *s = op(s.checked_add(acc));
                 *o = op(o.checked_sub(acc));
             }

@@ -12,16 +12,49 @@ use motes::{
 /// `i (n + 1) + j` at `(i dx, j dx)`, each cell split into `(i,j), (i+1,j), (i+1,j+1)` and
 /// `(i,j), (i+1,j+1), (i,j+1)`.
 fn sheet(n: u32, dx: f64) -> (Vec<[f64; 2]>, Vec<[u32; 3]>) {
-    let id = |i: u32, j: u32| i * (n + 1) + j;
-    let rest = (0..=n).flat_map(|i| (0..=n).map(move |j| [f64::from(i) * dx, f64::from(j) * dx])).collect();
+    strip(n, n, dx)
+}
+
+/// [`sheet`] with `nx x ny` cells: node `(i, j)` = id `i (ny + 1) + j`.
+fn strip(nx: u32, ny: u32, dx: f64) -> (Vec<[f64; 2]>, Vec<[u32; 3]>) {
+    let id = |i: u32, j: u32| i * (ny + 1) + j;
+    let rest = (0..=nx).flat_map(|i| (0..=ny).map(move |j| [f64::from(i) * dx, f64::from(j) * dx])).collect();
     let mut tris = Vec::new();
-    for i in 0..n {
-        for j in 0..n {
+    for i in 0..nx {
+        for j in 0..ny {
             tris.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
             tris.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
         }
     }
     (rest, tris)
+}
+
+/// A triangle membrane at rest under gravity `g` (downwards): `material` on the mesh, masses
+/// lumped from `density` (computed in f64), the nodes `pinned` says pinned.
+fn hanging_membrane<S: Scalar>(
+    (rest, tris): (&[[f64; 2]], &[[u32; 3]]),
+    material: Material<S>,
+    density: f64,
+    pinned: impl Fn(&[f64; 2]) -> bool,
+    g: f64,
+) -> DynSystem<S, (FiniteElements<S, 2, Vec<Simplex<S, 2>>>, motes::Gravity<S, 2>), 2> {
+    let fem = FiniteElements::new(material, elements::<S, 2, 3>(rest, tris)).unwrap();
+    let mut masses = vec![0.0; rest.len()];
+    FiniteElements::new(Material::new(Model::Linear, 1.0, 1.0).unwrap(), elements::<f64, 2, 3>(rest, tris))
+        .unwrap()
+        .lumped_masses(density, &mut masses)
+        .unwrap();
+    let particles: Vec<Particle<S, 2>> = rest
+        .iter()
+        .zip(&masses)
+        .map(|(p, &m)| {
+            let fixed = pinned(p);
+            let p = p.map(s::<S>);
+            if fixed { Particle::pinned(p, [S::ZERO; 2]) } else { Particle::free(p, [S::ZERO; 2], s(m)) }.unwrap()
+        })
+        .collect();
+    let gravity = motes::Gravity::new([S::ZERO, s(-g)]).unwrap();
+    DynSystem::new(&particles, (fem, gravity)).unwrap()
 }
 
 /// The seed repository's split of the unit cube (corner `cabc` at `(a, b, c)`) into 6 tetrahedra
@@ -705,23 +738,7 @@ fn light_membrane_deviation<S: Scalar>(e: i32) -> f64 {
     fn run<T: Scalar>(e: i32) -> Vec<Vec<[f64; 2]>> {
         let (rest, tris) = sheet(6, 0.05);
         let material = Material::new(Model::Corotated, s::<T>(100.0), s::<T>(200.0)).unwrap().with_rayleigh(s(0.02));
-        let fem = FiniteElements::new(material.unwrap(), elements::<T, 2, 3>(&rest, &tris)).unwrap();
-        let mut masses = vec![0.0; rest.len()];
-        FiniteElements::new(Material::new(Model::Corotated, 1.0, 1.0).unwrap(), elements::<f64, 2, 3>(&rest, &tris))
-            .unwrap()
-            .lumped_masses(10.0, &mut masses)
-            .unwrap();
-        let particles: Vec<Particle<T, 2>> = rest
-            .iter()
-            .zip(&masses)
-            .map(|(p, &m)| {
-                let p = p.map(s::<T>);
-                if p[0] == T::ZERO { Particle::pinned(p, [T::ZERO; 2]) } else { Particle::free(p, [T::ZERO; 2], s(m)) }
-                    .unwrap()
-            })
-            .collect();
-        let gravity = motes::Gravity::new([T::ZERO, s(-9.81)]).unwrap();
-        let mut sys = DynSystem::new(&particles, (fem, gravity)).unwrap();
+        let mut sys = hanging_membrane((&rest, &tris), material.unwrap(), 10.0, |p| p[0] == 0.0, 9.81);
         let mut solver = BackwardEuler::new(SolverSettings::default());
         let mut frames = Vec::new();
         for n in 0..1 << (e - 1) {
@@ -762,39 +779,13 @@ fn light_membranes_keep_to_f64_at_every_dt() {
 /// improves on the old velocity. That step must fail with `Unresolvable`, the state unchanged,
 /// never return the unmoved sheet; in f64 the middle node sags (-9.0e-4 after the step).
 fn sagging_strip<S: Scalar>() -> (Result<(), motes::StepError>, bool, f64) {
-    let (nx, ny) = (40_u32, 4_u32);
-    let id = |i: u32, j: u32| i * (ny + 1) + j;
-    let rest: Vec<[f64; 2]> =
-        (0..=nx).flat_map(|i| (0..=ny).map(move |j| [f64::from(i) * 0.25, f64::from(j) * 0.25])).collect();
-    let mut tris = Vec::new();
-    for i in 0..nx {
-        for j in 0..ny {
-            tris.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
-            tris.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
-        }
-    }
+    let (rest, tris) = strip(40, 4, 0.25);
     let material = Material::new(Model::Linear, s::<S>(1000.0), s::<S>(1000.0)).unwrap();
-    let fem = FiniteElements::new(material, elements::<S, 2, 3>(&rest, &tris)).unwrap();
-    let mut masses = vec![0.0; rest.len()];
-    FiniteElements::new(Material::new(Model::Linear, 1.0, 1.0).unwrap(), elements::<f64, 2, 3>(&rest, &tris))
-        .unwrap()
-        .lumped_masses(1.0, &mut masses)
-        .unwrap();
-    let particles: Vec<Particle<S, 2>> = rest
-        .iter()
-        .zip(&masses)
-        .map(|(p, &m)| {
-            let side = p[0] == 0.0 || p[0] == 10.0;
-            let p = p.map(s::<S>);
-            if side { Particle::pinned(p, [S::ZERO; 2]) } else { Particle::free(p, [S::ZERO; 2], s(m)) }.unwrap()
-        })
-        .collect();
-    let gravity = motes::Gravity::new([S::ZERO, s(-0.02)]).unwrap();
-    let mut sys = DynSystem::new(&particles, (fem, gravity)).unwrap();
+    let mut sys = hanging_membrane((&rest, &tris), material, 1.0, |p| p[0] == 0.0 || p[0] == 10.0, 0.02);
     let before: Vec<[S; 2]> = sys.positions().to_vec();
     let result = sys.step(&mut BackwardEuler::default(), s(0.25));
     let unchanged = sys.positions() == &before[..];
-    (result, unchanged, sys.positions()[id(20, 0) as usize][1].to_f64())
+    (result, unchanged, sys.positions()[20 * 5][1].to_f64())
 }
 
 #[test]
