@@ -289,7 +289,7 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             && dot_all(dv, r).is_ok_and(|g| g >= S::ZERO)
             && accepted.is_some_and(|a| a > noise(&mut floor, &mut *p));
         // Floats: a full step that went less than half way to the merit's minimum is stretched
-        if search.moved(worst, accepted, vn, dv, r)? {
+        if !S::IS_FIXED && search.moved(worst, accepted, vn, dv, r)? {
             continue;
         }
         if accepted.is_some() && increased && halvings < 8 && !descending {
