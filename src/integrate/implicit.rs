@@ -54,8 +54,9 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// above the force's rounding floor; in floats a full step that reduced the residual but whose
 /// slope at its end is above half that at its start (`dv . A dv`, from CG) is stretched by 2
 /// or 4 (the power of two below the zero of the slope's linear model, at most 4: 8 overshot
-/// more often than not on the plate below), and kept when it reduces the residual further. Trials count as Newton iterations. On the corotated plate
-/// `scenarios/gmsh-plate.toml` with `mu = 100`, f64 backward Euler then converges at `dt`
+/// more often than not on the plate below), and kept when it reduces the residual further.
+/// Trials count as Newton iterations. On the corotated plate `scenarios/gmsh-plate.toml`
+/// (`benches/plate-steps.sh`) with `mu = 100`, f64 backward Euler then converges at `dt`
 /// 0.02 to 0.16 (it stalled from 0.04 without the slope), f32 at 0.02 and 0.04; with
 /// `mu = 200`, f64 at 0.02 to 0.08 (it stalled from 0.04) and f32 at 0.02 and 0.04. Where it
 /// does not, f64 reaches the iteration cap and f32 stalls within its forces' rounding with a
@@ -339,7 +340,7 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 /// Floats: the stretch of a full Newton step that reduced the residual but went less than half
 /// way to the merit's minimum along it (its slope at the end above half that at the start,
 /// `dv . A dv` from CG): by the power of two below the zero of the slope's linear model (at
-/// most 8). The definite part of a corotated Jacobian is stiffer than the elements in
+/// most 4). The definite part of a corotated Jacobian is stiffer than the elements in
 /// compression, and Newton then creeps (a sagging plate: steps a sixth of the way, 100
 /// iterations not enough). The stretched trial is kept when its largest residual is below the
 /// full step's, else the full step is.
