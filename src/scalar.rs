@@ -219,6 +219,30 @@ pub trait Scalar:
     fn overflowing_mul(self, rhs: Self) -> (Self, bool) {
         self.checked_mul(rhs).map_or((Self::ZERO, true), |r| (r, false))
     }
+
+    /// What [`checked_mul`](Self::checked_mul) rounds off, in units of the last place:
+    /// `(self rhs - self.checked_mul(rhs)) / EPSILON`, exact, in `[-1/2, 1/2]`. Fixed point
+    /// only (the implicit solvers evaluate forces at positions `x + h v` that round to the
+    /// format, and correct the residual for the part rounded off); zero for floats, whose
+    /// rounding is relative, and when the product overflows. The default is zero.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use fixed::types::I16F16;
+    /// use motes::Scalar;
+    /// let q = I16F16::from_bits;
+    /// // 3 ulp times 1/4 is 0.75 ulp: rounded to 1 ulp, a quarter of a unit below it
+    /// assert_eq!(q(3).mul_rounding(q(1 << 14)), I16F16::from_num(-0.25));
+    /// assert_eq!(I16F16::ONE.mul_rounding(q(5)), I16F16::ZERO); // exact
+    /// assert_eq!(1.5_f32.mul_rounding(0.1), 0.0);
+    /// ```
+    #[inline]
+    #[must_use]
+    fn mul_rounding(self, rhs: Self) -> Self {
+        let _ = rhs;
+        Self::ZERO
+    }
 }
 
 macro_rules! impl_float {
@@ -362,6 +386,29 @@ macro_rules! round_mul {
 round_mul!(mul_i32, i32, i64, wide_mul_i32);
 round_mul!(mul_i64, i64, i128, |a: i64, b: i64| i128::from(a) * i128::from(b));
 
+/// What [`round_mul!`]'s product rounds off, as raw bits of the same format: the exact
+/// product less the rounded one, `p - (r << frac)` in units of `2^-2 frac`, which is `2^frac`
+/// times the remainder in units of the last place, so as bits of the format it is that
+/// remainder. `None` when the rounded product overflows.
+macro_rules! round_rem {
+    ($name:ident, $bits:ty, $wide:ty, $product:expr) => {
+        #[inline]
+        fn $name(a: $bits, b: $bits, frac: u32) -> Option<$bits> {
+            let p = $product(a, b);
+            if frac == 0 {
+                return Some(0);
+            }
+            let half: $wide = 1 << (frac - 1);
+            let r = (p + (half - 1) + ((p >> frac) & 1)) >> frac;
+            <$bits>::try_from(r).ok()?;
+            // |p - (r << frac)| <= 2^(frac - 1): fits the narrow type
+            <$bits>::try_from(p - (r << frac)).ok()
+        }
+    };
+}
+round_rem!(rem_i32, i32, i64, wide_mul_i32);
+round_rem!(rem_i64, i64, i128, |a: i64, b: i64| i128::from(a) * i128::from(b));
+
 /// [`round_mul!`]'s product with an overflow flag instead of an `Option`, without a branch:
 /// `(bits, false)` exactly when the checked product is `Some(bits)`.
 macro_rules! round_mul_flag {
@@ -409,7 +456,7 @@ round_div!(div_i32, i32, i64);
 round_div!(div_i64, i64, i128);
 
 macro_rules! impl_fixed {
-    ($fixed:ident, $leq:ident, $mul:ident, $mul_flag:ident, $div:ident) => {
+    ($fixed:ident, $leq:ident, $mul:ident, $mul_flag:ident, $div:ident, $rem:ident) => {
         impl<Frac> Scalar for $fixed<Frac>
         where
             Frac: $leq + Send + Sync + 'static,
@@ -470,6 +517,10 @@ macro_rules! impl_fixed {
             fn checked_div(self, rhs: Self) -> Option<Self> {
                 $div(self.to_bits(), rhs.to_bits(), Self::FRAC_NBITS).map(Self::from_bits)
             }
+            #[inline]
+            fn mul_rounding(self, rhs: Self) -> Self {
+                $rem(self.to_bits(), rhs.to_bits(), Self::FRAC_NBITS).map_or(Self::ZERO, Self::from_bits)
+            }
             #[inline(always)]
             fn checked_neg(self) -> Option<Self> {
                 $fixed::checked_neg(self)
@@ -494,8 +545,8 @@ macro_rules! impl_fixed {
     };
 }
 
-impl_fixed!(FixedI32, LeEqU32, mul_i32, mul_flag_i32, div_i32);
-impl_fixed!(FixedI64, LeEqU64, mul_i64, mul_flag_i64, div_i64);
+impl_fixed!(FixedI32, LeEqU32, mul_i32, mul_flag_i32, div_i32, rem_i32);
+impl_fixed!(FixedI64, LeEqU64, mul_i64, mul_flag_i64, div_i64, rem_i64);
 
 /// Report name of a fixed-point format, `"q<int>.<frac>"`, for the formats that have a short
 /// name here; others are reported as `"fixed"`.
@@ -670,6 +721,34 @@ mod tests {
             check32(a as i32, b as i32);
             check64(a, b);
         }
+    }
+
+    /// `mul_rounding` is the exact product less the rounded one, in units of the last place
+    /// (as raw bits of the format: `a b - r 2^frac`), zero where the product overflows.
+    #[test]
+    fn fixed_mul_rounding_is_what_the_product_rounds_off() {
+        fn reference(a: i128, b: i128, frac: u32, min: i128, max: i128) -> i128 {
+            let (p, one) = (a * b, 1_i128 << frac);
+            let (floor, rem) = (p.div_euclid(one), p.rem_euclid(one));
+            let r = floor + i128::from(rem > one / 2 || (rem == one / 2 && floor % 2 != 0));
+            if (min..=max).contains(&r) { p - r * one } else { 0 }
+        }
+        let mut next = operands(0x9e37_79b9_7f4a_7c15_u64);
+        for i in 0..100_000 {
+            let (a, b) = if i < 100 { ((i % 10) - 5, 1 << (i / 10)) } else { (next() as i32, next() as i32) };
+            let (a, b) = if i % 2 == 0 { (a >> 12, b >> 12) } else { (a, b) }; // products that fit, too
+            let want = reference(a.into(), b.into(), 16, i32::MIN.into(), i32::MAX.into());
+            let got = I16F16::from_bits(a).mul_rounding(I16F16::from_bits(b)).to_bits();
+            assert_eq!(i128::from(got), want, "q16.16 {a} * {b}");
+            assert!(2 * i128::from(got).abs() <= 1 << 16);
+            let want = reference(a.into(), b.into(), 24, i32::MIN.into(), i32::MAX.into());
+            assert_eq!(i128::from(I8F24::from_bits(a).mul_rounding(I8F24::from_bits(b)).to_bits()), want, "q8.24");
+            let (a, b) = (next(), next() >> 20);
+            let want = reference(a.into(), b.into(), 32, i64::MIN.into(), i64::MAX.into());
+            let q = fixed::types::I32F32::from_bits;
+            assert_eq!(i128::from(q(a).mul_rounding(q(b)).to_bits()), want, "q32.32 {a} * {b}");
+        }
+        assert_eq!(0.1_f64.mul_rounding(0.3).to_bits(), 0);
     }
 
     /// The Cortex-M0's product from 16-bit halves is the exact product, on edges and random

@@ -752,10 +752,14 @@ impl<S: Scalar, const D: usize> Simplex<S, D> {
         Ok(matrix::mul(&ds, &self.dm_inv))
     }
 
-    /// Adds `-P G` to the nodes: column `k` to node `k + 1`, minus their sum to node 0.
-    fn scatter(&self, p: &Matrix<S, D>, out: &mut [[S; D]]) -> Result<(), StepError> {
+    /// Adds `-P G 2^k` to the nodes: column `k` to node `k + 1`, minus their sum to node 0
+    /// (`k`: see [`FiniteElements::scaled_differential`]; 0 for a force).
+    fn scatter(&self, p: &Matrix<S, D>, k: u32, out: &mut [[S; D]]) -> Result<(), StepError> {
         let e = overflow(self.node(0));
-        let h = matrix::mul(p, &self.g).ok_or(e)?;
+        let mut h = matrix::mul(p, &self.g).ok_or(e)?;
+        for _ in 0..k {
+            h = matrix::add(&h, &h).ok_or(e)?;
+        }
         let mut sum = [S::ZERO; D];
         for k in 0..D {
             let mut column = [S::ZERO; D];
@@ -1066,17 +1070,28 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>, C: AsRef<[StiffnessCa
         Ok(f)
     }
 
-    /// `c dP(F; dF)` for element `i`. In fixed point, where the stress differential of a large
-    /// `dF` overflows though the product with a small `c` would not (an implicit solver's
-    /// direction of order 1 through small elements, `c = -h^2`), `dF` is halved and `c`
-    /// doubled, up to 16 times, until both fit: exact up to the bits of `dF` so shifted out
-    /// (the product keeps `16 - k` fractional bits of `dF`'s largest entries after `k`
-    /// halvings, far more than the output's own resolution needs), and the same result as
-    /// before wherever no halving is needed.
-    fn scaled_differential(&self, i: usize, f: &Matrix<S, D>, mut df: Matrix<S, D>, mut c: S) -> Option<Matrix<S, D>> {
-        for _ in 0..=16 {
-            if let Some(p) = self.differential(i, f, &df).and_then(|dp| matrix::scale(c, &dp)) {
-                return Some(p);
+    /// `c dP(F; dF) 2^-k` for element `i`, with `k`. In fixed point, where the stress
+    /// differential of a large `dF` overflows though the product with a small `c` would not (an
+    /// implicit solver's direction of order 1 through small elements, `c = -h^2`), `dF` is
+    /// halved and `c` doubled until both fit; where the product itself is beyond the format
+    /// (stiff small elements: it is a stress, which [`Simplex::scatter`] multiplies by the
+    /// element's `W Dm^-T`), `dF` is halved alone and `k` counts the halvings, which the
+    /// scatter undoes after that multiplication. Up to 16 halvings of each kind: exact up to
+    /// the bits of `dF` so shifted out (the product keeps `16 - k` fractional bits of `dF`'s
+    /// largest entries after `k` halvings, far more than the output's own resolution needs),
+    /// and the same result as before wherever no halving is needed. Floats: `k = 0`.
+    fn scaled_differential(
+        &self,
+        i: usize,
+        f: &Matrix<S, D>,
+        mut df: Matrix<S, D>,
+        mut c: S,
+    ) -> Option<(Matrix<S, D>, u32)> {
+        let (mut doublings, mut k) = (0, 0);
+        while doublings <= 16 && k <= 16 {
+            let dp = self.differential(i, f, &df);
+            if let Some(p) = dp.and_then(|dp| matrix::scale(c, &dp)) {
+                return Some((p, k));
             }
             if !S::IS_FIXED {
                 return None;
@@ -1084,7 +1099,12 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>, C: AsRef<[StiffnessCa
             for x in df.iter_mut().flatten() {
                 *x = crate::vector::half(*x)?;
             }
-            c = c.checked_add(c)?;
+            if dp.is_some() {
+                k += 1;
+            } else {
+                c = c.checked_add(c)?;
+                doublings += 1;
+            }
         }
         None
     }
@@ -1165,7 +1185,7 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>, C: AsRef<[StiffnessCa
         }
         for (i, e) in self.elements().iter().enumerate() {
             let p = self.force_stress(i, e, state)?;
-            e.scatter(&p, force)?;
+            e.scatter(&p, 0, force)?;
         }
         Ok(())
     }
@@ -1219,7 +1239,8 @@ impl<S: Scalar, const D: usize, L: AsRef<[Simplex<S, D>]>, C: AsRef<[StiffnessCa
             let err = overflow(e.node(0));
             let f = self.deformation(i, e, state)?;
             let dw = e.gradient(w)?.ok_or(err)?;
-            e.scatter(&self.scaled_differential(i, &f, dw, scale).ok_or(err)?, out)?;
+            let (p, k) = self.scaled_differential(i, &f, dw, scale).ok_or(err)?;
+            e.scatter(&p, k, out)?;
         }
         Ok(())
     }

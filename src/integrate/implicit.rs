@@ -207,6 +207,9 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let mut resolved = false;
     // Newton steps in a row that did not reduce the residual.
     let mut stalls = 0;
+    // Fixed point: the accepted iterate is past a correction, and the last correction moved
+    // no position by more than two units.
+    let (mut corrected, mut placed) = (false, false);
     // The force's rounding floor (see `Acceptance`), computed when first asked.
     let mut floor: Option<S> = None;
     // The first iterate's residual (the load's) and the smallest of any iterate.
@@ -218,7 +221,7 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     // last accepted iterate before the current one (for the forcing term).
     let (mut goal, mut previous): (S, Option<S>) = (S::ZERO, None);
     for iteration in 0..=settings.newton_iterations {
-        let worst = match residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r]) {
+        let worst = match residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r, &mut *p]) {
             Ok((worst, speed)) => {
                 // Converged: within the residual's rounding floor, or after a correction at the
                 // resolution; floats: within the tolerance; at the iteration cap, within the
@@ -256,25 +259,31 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             // the residual, or a correction halved down to one unit of resolution that does
             // not: the accepted iterate cannot be improved in this scalar (the residual's
             // floor is the rounding of the force itself, e.g. `l - L` of a stiff spring with
-            // rest length). It
-            // is the solution when within the tolerance, and the step returns it; a correction
-            // at the resolution that fails above the tolerance means the solver cannot reach
-            // it here.
+            // rest length). It is the solution when within the tolerance, and the step returns
+            // it; a correction at the resolution that fails above the tolerance means the
+            // solver cannot reach it here.
             let speed = speed_of(vn).ok_or(none)?;
             let resolution = largest(dv).is_some_and(|l| l <= S::EPSILON.checked_mul(speed).unwrap_or(l));
-            if stalls >= 4 || resolution {
-                if accepts(settings, [best, speed], [lowest, initial], || noise(&mut floor, &mut *p))? {
-                    if worst.is_some_and(|w| w <= best) {
-                        return Ok(SolveStats { newton: iteration, cg: cg_total });
-                    }
+            // Fixed point: a solve past a correction, whose last full correction moves no
+            // position by more than two units and which has not reduced the residual twice in
+            // a row, has reached the positions' resolution: the residual left is the forces'
+            // rounding, whatever its size. (Accepting at the first such iteration stopped
+            // before the slow modes had settled, a cantilever 3.5e-4 further from f64; waiting
+            // for four cost twice the iterations for no gain.)
+            let placed = S::IS_FIXED && corrected && placed && stalls >= 2;
+            let stagnant = stalls >= 4 || resolution;
+            if placed
+                || (stagnant && accepts(settings, [best, speed], [lowest, initial], || noise(&mut floor, &mut *p))?)
+            {
+                if worst.is_none_or(|w| w > best) {
                     // back to the accepted iterate (`vn` is it plus the current correction)
                     lengthen(vn, dv, S::ZERO.checked_sub(S::ONE).ok_or(none)?)?;
-                    residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r])?;
-                    return Ok(SolveStats { newton: iteration, cg: cg_total });
+                    residual(frozen, forces, h, &*vn, [&mut *xn, &mut *f, &mut *r, &mut *p])?;
                 }
-                if resolution {
-                    return Err(not_converged);
-                }
+                return Ok(SolveStats { newton: iteration, cg: cg_total });
+            }
+            if resolution {
+                return Err(not_converged);
             }
         }
         // Floats: the slope of the merit along the correction at this trial, `dv . M R`
@@ -284,11 +293,16 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         // started from is above the force's rounding floor (below it the slope's sign is
         // noise): a corotated sheet in compression, whose Jacobian's definite part leaves that
         // component to later iterations, otherwise halves every step to 1/256 and stalls.
+        // Fixed point: the largest component is the forces' rounding as soon as a unit of
+        // position moves the force by more than the load (stiff elements), and the slope's
+        // sign is read against the correction's own mass norm (see `kept_slope`).
         let descending = increased
-            && !S::IS_FIXED
             && worst.is_some()
-            && dot_all(dv, r).is_ok_and(|g| g >= S::ZERO)
-            && accepted.is_some_and(|a| a > noise(&mut floor, &mut *p));
+            && if S::IS_FIXED {
+                kept_slope(dv, r, mass)
+            } else {
+                dot_all(dv, r).is_ok_and(|g| g >= S::ZERO) && accepted.is_some_and(|a| a > noise(&mut floor, &mut *p))
+            };
         // Floats: a full step that went less than half way to the merit's minimum is stretched
         if !S::IS_FIXED && search.moved(worst, accepted, vn, dv, r)? {
             continue;
@@ -302,39 +316,121 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
         let worst = worst.ok_or(not_converged)?;
         let target = if S::IS_FIXED { None } else { Some(forcing(settings, goal, worst, previous)?) };
         previous = Some(worst);
+        corrected = accepted.is_some();
         accepted = Some(worst);
         halvings = 0;
         let state = State { position: &*xn, velocity: &*vn, mass };
-        let mut linear = || {
-            // fixed point: the velocity-unit residual to scaled momentum; floats: momentum
-            let (exponent, factor) = if S::IS_FIXED { momentum(r, mass)? } else { (0, S::ONE) };
-            // the operator scaled as the right-hand side, 2^s (M - h df/dv - h^2 df/dx), with
-            // h 2^s formed first (exact) so that 2^s h^2 rounds once
-            let hs = h.checked_mul(factor).ok_or(none)?;
-            let cx = S::ZERO.checked_sub(hs.checked_mul(h).ok_or(none)?).ok_or(none)?;
-            let cv = S::ZERO.checked_sub(hs).ok_or(none)?;
-            let goal = target.map(|t| (t, frozen.inv_mass));
-            let (taken, curvature) =
-                conjugate_gradient(settings, state, forces, (cx, cv, factor), goal, [r, p, f, dv])?;
-            cg_total = cg_total.saturating_add(taken);
-            rescale(dv, -exponent)?;
-            Ok((taken, curvature))
-        };
+        let solved = correction(settings, (frozen, state), forces, h, target, [&mut *r, &mut *p, &mut *f, &mut *dv]);
         // a correction beyond the format is a Newton step that cannot be taken
-        let (taken, curvature) =
-            linear().map_err(|e| if matches!(e, StepError::Overflow { .. }) { not_converged } else { e })?;
+        let solved = solved.map_err(|e| if matches!(e, StepError::Overflow { .. }) { not_converged } else { e })?;
+        cg_total = cg_total.saturating_add(solved.taken);
         // A correction of at most one unit of resolution (relative to the speed, in floats)
-        // from a solve that took a step: the iterate after it cannot be improved in this
-        // scalar, whatever its residual's rounding floor is.
+        // from a solve that settled: the iterate after it cannot be improved in this scalar,
+        // whatever its residual's rounding floor is. (A solve that broke down, e.g. on an
+        // inner product beyond the fixed-point format, leaves a small correction that says
+        // nothing about the iterate.)
         let speed = speed_of(vn).ok_or(none)?;
         let unit = scaled(S::EPSILON, 4).and_then(|u| u.checked_mul(speed)).ok_or(none)?;
-        resolved = taken > 0 && largest(dv).is_some_and(|l| l <= unit);
+        resolved = solved.settled && largest(dv).is_some_and(|l| l <= unit);
+        // fixed point: the correction moves positions (`h dv`) by at most two units
+        placed = S::IS_FIXED
+            && solved.settled
+            && largest(dv).and_then(|l| h.checked_mul(l)).is_some_and(|l| l <= scaled(S::EPSILON, 2).unwrap_or(l));
         if !correct(vn, dv)? {
             return Err(not_converged);
         }
-        search.slope = (!S::IS_FIXED && curvature > S::ZERO).then_some(curvature);
+        search.slope = (!S::IS_FIXED && solved.curvature > S::ZERO).then_some(solved.curvature);
     }
     Err(StepError::NotConverged { iterations: settings.newton_iterations })
+}
+
+/// Fixed point: whether a trial that raised the largest residual component is kept, not
+/// halved: the merit's slope at its end, `dv . M R`, is at least `-dv . M dv / 2`. The merit
+/// falls along the correction from a slope of `dv . M R_0` (about `dv . A dv`, at least
+/// `dv . M dv`), so such a trial has not overshot the merit's minimum by more than half the
+/// way back; a stiff force's rounding, in every component of `R`, is summed with the
+/// correction's smooth weights and cancels. `dv`, `R` and the masses are scaled by powers of
+/// two to a largest magnitude in `[1/2, 1)` first (in 16 fraction bits their products round to
+/// zero); `false` when a sum overflows.
+#[inline(never)]
+fn kept_slope<S: Scalar, const D: usize>(dv: &[[S; D]], r: &[[S; D]], mass: &[S]) -> bool {
+    let heaviest = mass.iter().fold(S::ZERO, |a, &m| if m > a { m } else { a });
+    let (Some(kv), Some(kr), Some(km)) =
+        (largest(dv).map(exponent), largest(r).map(exponent), Some(exponent(heaviest)))
+    else {
+        return false;
+    };
+    let (mut slope, mut norm) = (S::ZERO, S::ZERO);
+    for ((dv, r), &m) in dv.iter().zip(r).zip(mass) {
+        let Some(m) = shift(m, km) else { return false };
+        for (&d, &c) in dv.iter().zip(r) {
+            let (Some(d), Some(c)) = (shift(d, kv), shift(c, kr)) else { return false };
+            let md = m.checked_mul(d);
+            let (Some(g), Some(q)) = (md.and_then(|md| md.checked_mul(c)), md.and_then(|md| md.checked_mul(d))) else {
+                return false;
+            };
+            let (Some(g), Some(q)) = (slope.checked_add(g), norm.checked_add(q)) else { return false };
+            (slope, norm) = (g, q);
+        }
+    }
+    if slope >= S::ZERO {
+        return true;
+    }
+    // slope 2^-(km+kv+kr) >= -norm 2^-(km+2kv) / 2, i.e. |slope| 2^(kv-kr+1) <= norm
+    let Some(magnitude) = slope.checked_abs().and_then(|g| shift(g, kv - kr + 1)) else { return false };
+    magnitude <= norm
+}
+
+/// The power of two `k` that brings `|x|` into `[1/2, 1)` (`x 2^k`), 0 for zero.
+#[inline(never)]
+fn exponent<S: Scalar>(x: S) -> i32 {
+    let (mut x, mut k) = (x.checked_abs().unwrap_or(S::ZERO), 0);
+    let Some(half) = crate::vector::half(S::ONE) else { return 0 };
+    while x >= S::ONE && k > -126 {
+        let Some(y) = x.checked_mul(half) else { break };
+        (x, k) = (y, k - 1);
+    }
+    while x < half && x > S::ZERO && k < 126 {
+        let Some(y) = x.checked_add(x) else { break };
+        (x, k) = (y, k + 1);
+    }
+    k
+}
+
+/// `x 2^k` by doubling or halving; `None` on overflow.
+#[inline(never)]
+fn shift<S: Scalar>(x: S, k: i32) -> Option<S> {
+    let factor = if k > 0 { S::ONE.checked_add(S::ONE)? } else { crate::vector::half(S::ONE)? };
+    let mut out = x;
+    for _ in 0..k.unsigned_abs() {
+        out = out.checked_mul(factor)?;
+    }
+    Some(out)
+}
+
+/// The Newton correction `dv` at the iterate `state` from its residual `r` (consumed): the
+/// linear system `(M - h df/dv - h^2 df/dx) dv = M r` solved by [`conjugate_gradient`], with
+/// the velocity-unit `target` in floats. Fixed point scales it as [`momentum`] says.
+fn correction<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
+    settings: &SolverSettings<S>,
+    (frozen, state): (Frozen<'_, S, D>, State<'_, S, D>),
+    forces: &F,
+    h: S,
+    target: Option<S>,
+    [r, p, f, dv]: [&mut [[S; D]]; 4],
+) -> Result<Solved<S>, StepError> {
+    let none = StepError::Overflow { particle: None };
+    // fixed point: the velocity-unit residual to scaled momentum; floats: momentum
+    let (exponent, factor) = if S::IS_FIXED { momentum(r, state.mass)? } else { (0, S::ONE) };
+    // the operator scaled as the right-hand side, 2^s (M - h df/dv - h^2 df/dx), with h 2^s
+    // formed first (exact) so that 2^s h^2 rounds once
+    let hs = h.checked_mul(factor).ok_or(none)?;
+    let cx = S::ZERO.checked_sub(hs.checked_mul(h).ok_or(none)?).ok_or(none)?;
+    let cv = S::ZERO.checked_sub(hs).ok_or(none)?;
+    let goal = target.map(|t| (t, frozen.inv_mass));
+    let solved = conjugate_gradient(settings, state, forces, (cx, cv, factor), goal, [r, p, f, dv])?;
+    rescale(dv, -exponent)?;
+    Ok(solved)
 }
 
 /// Floats: the stretch of a full Newton step that reduced the residual but went less than half
@@ -504,6 +600,11 @@ fn force_noise<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     rows: &mut [[S; D]],
 ) -> S {
     let Frozen { position, velocity, mass, inv_mass } = frozen;
+    // Fixed point corrects its residual for the positions' rounding ([`unrounded`]), the noise
+    // this floor stands for: it has none (what rounding is left, its stalls handle).
+    if S::IS_FIXED {
+        return S::ZERO;
+    }
     let Some(rows) = rows.as_flattened_mut().get_mut(..position.len()) else { return S::ZERO };
     rows.fill(S::ZERO);
     // a bound that overflows (a stiff force in a narrow format) leaves only `tolerance`; the
@@ -534,10 +635,11 @@ fn force_noise<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 /// beyond its own rounding floor, with the scale the tolerance applies to: `max(1, max |vn_i|)`
 /// for floats (relative precision), 1 for fixed point (absolute resolution).
 ///
-/// - Fixed point: `r = h f / m - (vn - v)` in velocity units, returning `max |r_i| - eps`
-///   (`h f / m` rounds to a unit, see [`impulse`]). Not momentum: a light node's
-///   `m (vn - v)` rounds to `eps / m` in velocity, and a step stopped at that floor leaves an
-///   error per step that does not shrink with `h`.
+/// - Fixed point: `r = h f / m - (vn - v)` in velocity units, corrected for the rounding of
+///   `xn` ([`unrounded`]), returning `max |r_i| - eps` (`h f / m` rounds to a unit, see
+///   [`impulse`]). Not momentum: a light node's `m (vn - v)` rounds to `eps / m` in velocity,
+///   and a step stopped at that floor leaves an error per step that does not shrink with `h`.
+///   Uses `scratch` as a buffer.
 /// - Floats: `r = h f - M (vn - v)` in momentum units (relative rounding loses nothing on light
 ///   nodes), returning `max (|r_i| - floor_i) / m_i` with
 ///   `floor_i = eps (|h f_i| + |m_i (vn_i - v_i)|)`.
@@ -546,7 +648,7 @@ fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     forces: &F,
     h: S,
     vn: &[[S; D]],
-    [xn, f, r]: [&mut [[S; D]]; 3],
+    [xn, f, r, scratch]: [&mut [[S; D]]; 4],
 ) -> Result<(S, S), StepError> {
     let Frozen { position, velocity, mass, inv_mass } = frozen;
     for (i, ((xn, vn), x)) in xn.iter_mut().zip(vn.iter()).zip(position).enumerate() {
@@ -593,7 +695,77 @@ fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             particle: r.iter().position(|r| !crate::vector::is_finite(r)).unwrap_or(0),
         });
     }
+    if S::IS_FIXED
+        && let Some(w) = unrounded(frozen, forces, h, [vn, &*xn], [scratch, f], r)
+    {
+        worst = w;
+    }
     Ok((worst, speed))
+}
+
+/// Fixed point: corrects the residual `r` (velocity units) for the rounding of the positions
+/// it was evaluated at, `xn = x + h vn` with `h vn` rounded to the format: adds
+/// `h M^-1 (df/dx) d`, `d` the part of `h vn` rounded off (exact, [`Scalar::mul_rounding`]),
+/// so that `r` is the residual at the unrounded positions to first order (`|d| <= eps / 2`).
+/// Without it a stiff force moves `h f / m` by more than the load for a unit of position, and
+/// that noise, not the step, decides where Newton stops: on a cantilever whose load is a tenth
+/// of it (`fixed_point_stiff_cantilevers_keep_to_f64`), Q16.16 deviated from f64 by 3.9e-3 of
+/// the displacement, and by 6.2e-4 with it. The product is formed with `d` in units of the
+/// last place, scaled down by `2^k` (`k` = 0, 8, then the fraction bits) until it fits.
+/// Returns the largest corrected residual beyond its rounding floor (`eps`); `None` (and `r`
+/// as it was) when the product overflows at every scale. Uses `scratch` and `f` as buffers.
+#[inline(never)]
+fn unrounded<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
+    frozen: Frozen<'_, S, D>,
+    forces: &F,
+    h: S,
+    [vn, xn]: [&[[S; D]]; 2],
+    [w, out]: [&mut [[S; D]]; 2],
+    r: &mut [[S; D]],
+) -> Option<S> {
+    let Frozen { mass, inv_mass, .. } = frozen;
+    let bits = exponent(S::EPSILON).saturating_add(1);
+    for k in [0, 8, bits] {
+        for (w, v) in w.iter_mut().zip(vn) {
+            for (w, &v) in w.iter_mut().zip(v) {
+                *w = shift(h.mul_rounding(v), -k).unwrap_or(S::ZERO);
+            }
+        }
+        out.fill([S::ZERO; D]);
+        let state = State { position: xn, velocity: vn, mass };
+        if jacobian(forces, &state, JacobianProduct { cx: h, cv: S::ZERO, w: &*w, out: &mut *out }).is_err() {
+            continue;
+        }
+        // the correction `out eps 2^k / m`, every row before any is added (all or nothing)
+        let unit = shift(S::EPSILON, k)?;
+        let mut fits = true;
+        for (o, &iw) in out.iter_mut().zip(inv_mass) {
+            for c in o.iter_mut() {
+                match c.checked_mul(iw).and_then(|x| x.checked_mul(unit)) {
+                    Some(x) => *c = x,
+                    None => fits = false,
+                }
+            }
+        }
+        if !fits {
+            continue;
+        }
+        let mut worst = S::ZERO;
+        for ((r, o), &m) in r.iter_mut().zip(out.iter()).zip(mass) {
+            if m == S::ZERO {
+                continue;
+            }
+            for (r, &o) in r.iter_mut().zip(o) {
+                *r = r.checked_add(o)?;
+                let excess = r.checked_abs()?.checked_sub(S::EPSILON)?;
+                if excess > worst {
+                    worst = excess;
+                }
+            }
+        }
+        return Some(worst);
+    }
+    None
 }
 
 /// `h w f` (`w` the inverse mass) with the smaller of `h` and `w` multiplied last: in fixed
@@ -657,7 +829,9 @@ fn momentum<S: Scalar, const D: usize>(r: &mut [[S; D]], mass: &[S]) -> Result<(
 ///
 /// The iterate returned is therefore never one whose residual grew out of the rounding floor,
 /// and an iteration never fails: a solve that stops early is an inexact Newton step, and the
-/// Newton test decides. Returns the iterations taken.
+/// Newton test decides. Returns the iterations taken, whether the solve settled (stopped at
+/// one of the first two, or with its residual norm at most a quarter of its start) and, in
+/// floats, `dv . A dv`.
 fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     settings: &SolverSettings<S>,
     state: State<'_, S, D>,
@@ -665,9 +839,10 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     operator: (S, S, S),
     target: Option<(S, &[S])>,
     [r, p, ap, dv]: [&mut [[S; D]]; 4],
-) -> Result<(u32, S), StepError> {
+) -> Result<Solved<S>, StepError> {
     let none = StepError::Overflow { particle: None };
     dv.fill([S::ZERO; D]);
+    let mut settled = false;
     let mut taken = 0;
     // floats: `dv . A dv` of the iterate, summed as `alpha rr` over the iterations taken
     let mut curvature = S::ZERO;
@@ -687,6 +862,7 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     let two = S::ONE.checked_add(S::ONE).ok_or(none)?;
     let half = |x: S| crate::vector::half(x).unwrap_or(x);
     let mut rr = dot_all(r, r)?;
+    let mut start = rr;
     // Floats with a target: the residual in velocity units (`r_i / m_i`, scaled as `r`) is
     // what stops the solve, not its norm's reduction.
     let velocity_target = match target {
@@ -712,7 +888,7 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             for v in [&mut *r, &mut *p, &mut *dv] {
                 rescale(v, -1)?;
             }
-            (rr, best, stop) = (half(half(rr)), half(half(best)), half(half(stop)));
+            (rr, best, stop, start) = (half(half(rr)), half(half(best)), half(half(stop)), half(half(start)));
             doublings -= 1;
         }
         // floats with a target: the largest component as the last trial computed it
@@ -722,6 +898,7 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             || top.is_none_or(|l| l <= floor)
             || velocity_target.is_some_and(|(t, _)| slowest <= t)
         {
+            settled = true;
             break;
         }
         let weights = velocity_target.map(|(_, w)| w);
@@ -771,11 +948,36 @@ fn conjugate_gradient<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
             break;
         }
     }
+    settled |= shrunk(start, 4).is_some_and(|s| rr <= s);
     rescale(dv, -doublings)?;
     if !S::IS_FIXED {
         curvature = S::from_f64(libm::ldexp(curvature.to_f64(), -2 * doublings)).unwrap_or(S::ZERO);
     }
-    Ok((taken, curvature))
+    Ok(Solved { taken, settled, curvature })
+}
+
+/// What a linear solve did ([`conjugate_gradient`]).
+struct Solved<S> {
+    /// Iterations taken.
+    taken: u32,
+    /// It stopped at its tolerance or rounding floor, or with its residual norm at most a
+    /// quarter of its start: its correction says where the solution is. Not so for one that
+    /// broke down at once (an inner product beyond the fixed-point format).
+    settled: bool,
+    /// Floats: `dv . A dv`.
+    curvature: S,
+}
+
+/// [`Force::jacobian_product`], out of line: the linear solve and the residual's correction
+/// for rounding call one copy (a finite-element product inlined into both doubled the
+/// membrane step's flash).
+#[inline(never)]
+fn jacobian<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
+    forces: &F,
+    state: &State<'_, S, D>,
+    product: JacobianProduct<'_, S, D>,
+) -> Result<(), StepError> {
+    forces.jacobian_product(state, product)
 }
 
 /// The CG residual, direction, product buffer and iterate of a trial iteration.
@@ -802,7 +1004,7 @@ fn cg_trial<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     for (ap, (p, &m)) in ap.iter_mut().zip(p.iter().zip(state.mass)) {
         *ap = scale(m.checked_mul(factor)?, *p)?;
     }
-    forces.jacobian_product(&state, JacobianProduct { cx, cv, w: p, out: ap }).ok()?;
+    jacobian(forces, &state, JacobianProduct { cx, cv, w: p, out: ap }).ok()?;
     for (ap, &m) in ap.iter_mut().zip(state.mass) {
         if m == S::ZERO {
             *ap = [S::ZERO; D];

@@ -754,8 +754,8 @@ fn light_membrane_deviation<S: Scalar>(e: i32) -> f64 {
 }
 
 /// Fixed point keeps to f64 on a light membrane whatever `dt`: no bias that grows as `dt`
-/// shrinks. Measured: Q16.16 4e-5 to 7e-5 (3 to 4 units of 2^-16) at every `dt`, f32 4e-8 to
-/// 8e-8. The bounds, 16 units of each format's resolution at the sheet's size (2^-12 in
+/// shrinks. Measured: Q16.16 2.3e-5 to 6.7e-5 (1.5 to 4.4 units of 2^-16) at every `dt`, f32
+/// 2.6e-7 to 9.8e-7. The bounds, 16 units of each format's resolution at the sheet's size (2^-12 in
 /// Q16.16, 1e-6 in f32), leave 4 times that for each step's rounding of the
 /// positions (half a unit) and of the forces (a few units per node times `h / m`) carried by
 /// the slowly damped sag. (A Newton residual in momentum units, whose `m (v' - v)` rounds to
@@ -772,12 +772,62 @@ fn light_membranes_keep_to_f64_at_every_dt() {
     }
 }
 
+/// A cantilever of 80 triangles (20 x 2 cells of 1/2, the left column pinned, mu = lambda =
+/// 1000, density 1) under gravity `g`, 100 backward-Euler steps of 1/20 in `S`: every frame's
+/// positions, in f64.
+fn cantilever_frames<S: Scalar>(model: Model, g: f64) -> Vec<Vec<[f64; 2]>> {
+    let (rest, tris) = strip(20, 2, 0.5);
+    let material = Material::new(model, s::<S>(1000.0), s::<S>(1000.0)).unwrap();
+    let mut sys = hanging_membrane((&rest, &tris), material, 1.0, |p| p[0] == 0.0, g);
+    let mut solver = BackwardEuler::default();
+    (0..100)
+        .map(|n| {
+            sys.step(&mut solver, s(0.05)).unwrap_or_else(|err| panic!("{} {model:?} g {g}: step {n}: {err}", S::NAME));
+            sys.positions().iter().map(|p| p.map(|c| c.to_f64())).collect()
+        })
+        .collect()
+}
+
+/// Q16.16 backward Euler converges on stiff cantilevers, where a unit of position (2^-16)
+/// moves a node's `h f / m` by about 2e-2, against the load's `h g` of 5e-2 and 5e-3 here:
+/// the residual is corrected for the positions' rounding, what rounding the corotated
+/// rotation leaves is below the load, and the solve ends when its corrections move no node by
+/// more than two units. Measured (largest deviation from f64 over the 100 frames, relative to
+/// the largest f64 displacement, 0.60 with g = 0.1 and 5.5 to 6.0 with g = 1): Q16.16 linear
+/// 6.6e-5 (g 1) and 6.4e-4 (g 0.1), corotated 1.2e-4 and 8.3e-4; f32 3.9e-7 to 7.4e-4. Without
+/// the correction for rounding Q16.16 reached 3.9e-3 (linear, g 0.1), and before the solver
+/// ended on corrections at the positions' resolution it failed at the first step. Bound: the
+/// 1e-3 of the displacement that the fixed-point promise asks for.
+#[test]
+fn fixed_point_stiff_cantilevers_keep_to_f64() {
+    for model in [Model::Linear, Model::Corotated] {
+        for g in [1.0, 0.1] {
+            let wide = cantilever_frames::<f64>(model, g);
+            let (rest, _) = strip(20, 2, 0.5);
+            let reach = wide.iter().flat_map(|f| f.iter().zip(&rest)).map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]));
+            let reach = reach.fold(0.0, f64::max);
+            for (name, narrow) in
+                [("f32", cantilever_frames::<f32>(model, g)), ("Q16.16", cantilever_frames::<I16F16>(model, g))]
+            {
+                let pairs = wide.iter().zip(&narrow).flat_map(|(a, b)| a.iter().zip(b));
+                let worst = pairs.map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1])).fold(0.0, f64::max);
+                println!("{name} {model:?} g {g}: {:.3e} of the displacement {reach:.3}", worst / reach);
+                assert!(
+                    worst <= 1e-3 * reach,
+                    "{name} {model:?} g {g}: {worst:.3e} from f64 (displacement {reach:.3})"
+                );
+            }
+        }
+    }
+}
+
 /// A 40 x 4 sheet of linear triangles (spacing 1/4, mu = lambda = 1000, density 1, sides
 /// pinned) under a gravity of 0.02, one backward-Euler step of 1/4: in f32 the forces round by
 /// more than the load (positions up to 10 at 2^-20 resolution through elements of stiffness
 /// 1000: about 2e-2 in velocity units, against the load's `h g` = 5e-3), so no Newton iterate
 /// improves on the old velocity. That step must fail with `Unresolvable`, the state unchanged,
-/// never return the unmoved sheet; in f64 the middle node sags (-9.0e-4 after the step).
+/// never return the unmoved sheet (nor in Q16.16); in f64 the middle node sags (-9.0e-4 after
+/// the step).
 fn sagging_strip<S: Scalar>() -> (Result<(), motes::StepError>, bool, f64) {
     let (rest, tris) = strip(40, 4, 0.25);
     let material = Material::new(Model::Linear, s::<S>(1000.0), s::<S>(1000.0)).unwrap();
@@ -795,5 +845,11 @@ fn a_load_below_the_forces_rounding_is_an_error_not_a_still_answer() {
     assert!(unchanged);
     let (result, _, sag) = sagging_strip::<f64>();
     result.unwrap();
+    // Q16.16: the step's linear system, scaled to a largest mass of 1, has `h^2 k / m` in the
+    // thousands, and its inner products leave the format at the second CG iteration; the
+    // tiny correction of that broken-down solve once passed for convergence (Ok, no sag)
+    let (result, unchanged, _) = sagging_strip::<I16F16>();
+    assert!(matches!(result, Err(motes::StepError::NotConverged { .. })), "{result:?}");
+    assert!(unchanged);
     assert!(sag < -8e-4 && sag > -1e-3, "f64 sag {sag}");
 }
