@@ -349,36 +349,35 @@ fn solve<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 /// falls along the correction from a slope of `dv . M R_0` (about `dv . A dv`, at least
 /// `dv . M dv`), so such a trial has not overshot the merit's minimum by more than half the
 /// way back; a stiff force's rounding, in every component of `R`, is summed with the
-/// correction's smooth weights and cancels. `dv`, `R` and the masses are scaled by powers of
-/// two to a largest magnitude in `[1/2, 1)` first (in 16 fraction bits their products round to
-/// zero); `false` when a sum overflows.
+/// correction's smooth weights and cancels. `dv` and `R` are scaled by powers of two to a
+/// largest magnitude in `[1/2, 1)` first (in 16 fraction bits their products round to zero);
+/// the masses are not (a node light enough for its mass to keep few bits adds little to the
+/// sums, and the test is coarse). `false` when a sum overflows.
 #[inline(never)]
 fn kept_slope<S: Scalar, const D: usize>(dv: &[[S; D]], r: &[[S; D]], mass: &[S]) -> bool {
-    let heaviest = mass.iter().fold(S::ZERO, |a, &m| if m > a { m } else { a });
-    let (Some(kv), Some(kr), Some(km)) =
-        (largest(dv).map(exponent), largest(r).map(exponent), Some(exponent(heaviest)))
-    else {
-        return false;
-    };
+    let (Some(kv), Some(kr)) = (largest(dv).map(exponent), largest(r).map(exponent)) else { return false };
     let (mut slope, mut norm) = (S::ZERO, S::ZERO);
-    for ((dv, r), &m) in dv.iter().zip(r).zip(mass) {
-        let Some(m) = shift(m, km) else { return false };
-        for (&d, &c) in dv.iter().zip(r) {
-            let (Some(d), Some(c)) = (shift(d, kv), shift(c, kr)) else { return false };
-            let md = m.checked_mul(d);
-            let (Some(g), Some(q)) = (md.and_then(|md| md.checked_mul(c)), md.and_then(|md| md.checked_mul(d))) else {
-                return false;
-            };
-            let (Some(g), Some(q)) = (slope.checked_add(g), norm.checked_add(q)) else { return false };
-            (slope, norm) = (g, q);
-        }
+    for (i, (&d, &c)) in dv.as_flattened().iter().zip(r.as_flattened()).enumerate() {
+        let m = mass.get(i / D).copied().unwrap_or(S::ZERO);
+        let Some((g, q)) = slope_terms(m, [d, c], [kv, kr]) else { return false };
+        let (Some(g), Some(q)) = (slope.checked_add(g), norm.checked_add(q)) else { return false };
+        (slope, norm) = (g, q);
     }
     if slope >= S::ZERO {
         return true;
     }
-    // slope 2^-(km+kv+kr) >= -norm 2^-(km+2kv) / 2, i.e. |slope| 2^(kv-kr+1) <= norm
+    // slope 2^-(kv+kr) >= -norm 2^-2kv / 2, i.e. |slope| 2^(kv-kr+1) <= norm
     let Some(magnitude) = slope.checked_abs().and_then(|g| shift(g, kv - kr + 1)) else { return false };
     magnitude <= norm
+}
+
+/// One component's `(m d c, m d d)` for [`kept_slope`], `d` and `c` first scaled by their
+/// powers of two (out of line: one copy for every component).
+#[inline(never)]
+fn slope_terms<S: Scalar>(m: S, [d, c]: [S; 2], [kv, kr]: [i32; 2]) -> Option<(S, S)> {
+    let d = shift(d, kv)?;
+    let md = m.checked_mul(d)?;
+    Some((md.checked_mul(shift(c, kr)?)?, md.checked_mul(d)?))
 }
 
 /// The power of two `k` that brings `|x|` into `[1/2, 1)` (`x 2^k`), 0 for zero.
@@ -410,7 +409,9 @@ fn shift<S: Scalar>(x: S, k: i32) -> Option<S> {
 
 /// The Newton correction `dv` at the iterate `state` from its residual `r` (consumed): the
 /// linear system `(M - h df/dv - h^2 df/dx) dv = M r` solved by [`conjugate_gradient`], with
-/// the velocity-unit `target` in floats. Fixed point scales it as [`momentum`] says.
+/// the velocity-unit `target` in floats. Fixed point scales it as [`momentum`] says. (Inlined:
+/// it is [`solve`]'s, out of its body for length; a frame of its own deepened the stack.)
+#[inline(always)]
 fn correction<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     settings: &SolverSettings<S>,
     (frozen, state): (Frozen<'_, S, D>, State<'_, S, D>),
@@ -710,10 +711,11 @@ fn residual<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
 /// Without it a stiff force moves `h f / m` by more than the load for a unit of position, and
 /// that noise, not the step, decides where Newton stops: on a cantilever whose load is a tenth
 /// of it (`fixed_point_stiff_cantilevers_keep_to_f64`), Q16.16 deviated from f64 by 3.9e-3 of
-/// the displacement, and by 6.2e-4 with it. The product is formed with `d` in units of the
-/// last place, scaled down by `2^k` (`k` = 0, 8, then the fraction bits) until it fits.
-/// Returns the largest corrected residual beyond its rounding floor (`eps`); `None` (and `r`
-/// as it was) when the product overflows at every scale. Uses `scratch` and `f` as buffers.
+/// the displacement, and by 6.4e-4 with it. The product is formed with `d` in units of the
+/// last place (`h (df/dx) d / eps`, at most `h B / 2` for the row bounds `B`), then scaled
+/// as [`impulse`] scales a force. Returns the largest corrected residual beyond its rounding
+/// floor (`eps`); `None`, and `r` as it was, when the product overflows (a force so stiff
+/// that `h B` leaves the format). Uses `scratch` and `f` as buffers.
 #[inline(never)]
 fn unrounded<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     frozen: Frozen<'_, S, D>,
@@ -724,48 +726,35 @@ fn unrounded<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     r: &mut [[S; D]],
 ) -> Option<S> {
     let Frozen { mass, inv_mass, .. } = frozen;
-    let bits = exponent(S::EPSILON).saturating_add(1);
-    for k in [0, 8, bits] {
-        for (w, v) in w.iter_mut().zip(vn) {
-            for (w, &v) in w.iter_mut().zip(v) {
-                *w = shift(h.mul_rounding(v), -k).unwrap_or(S::ZERO);
-            }
+    for (w, v) in w.iter_mut().zip(vn) {
+        for (w, &v) in w.iter_mut().zip(v) {
+            *w = h.mul_rounding(v);
         }
-        out.fill([S::ZERO; D]);
-        let state = State { position: xn, velocity: vn, mass };
-        if jacobian(forces, &state, JacobianProduct { cx: h, cv: S::ZERO, w: &*w, out: &mut *out }).is_err() {
-            continue;
-        }
-        // the correction `out eps 2^k / m`, every row before any is added (all or nothing)
-        let unit = shift(S::EPSILON, k)?;
-        let mut fits = true;
-        for (o, &iw) in out.iter_mut().zip(inv_mass) {
-            for c in o.iter_mut() {
-                match c.checked_mul(iw).and_then(|x| x.checked_mul(unit)) {
-                    Some(x) => *c = x,
-                    None => fits = false,
-                }
-            }
-        }
-        if !fits {
-            continue;
-        }
-        let mut worst = S::ZERO;
-        for ((r, o), &m) in r.iter_mut().zip(out.iter()).zip(mass) {
-            if m == S::ZERO {
-                continue;
-            }
-            for (r, &o) in r.iter_mut().zip(o) {
-                *r = r.checked_add(o)?;
-                let excess = r.checked_abs()?.checked_sub(S::EPSILON)?;
-                if excess > worst {
-                    worst = excess;
-                }
-            }
-        }
-        return Some(worst);
     }
-    None
+    out.fill([S::ZERO; D]);
+    let state = State { position: xn, velocity: vn, mass };
+    forces.jacobian_product(&state, JacobianProduct { cx: h, cv: S::ZERO, w: &*w, out: &mut *out }).ok()?;
+    // the correction `out eps / m` of every row before any is added (all or nothing)
+    for (o, &iw) in out.iter_mut().zip(inv_mass) {
+        for c in o.iter_mut() {
+            *c = impulse(S::EPSILON, iw, *c)?;
+        }
+    }
+    let mut worst = S::ZERO;
+    for ((r, o), &m) in r.iter_mut().zip(out.iter()).zip(mass) {
+        if m == S::ZERO {
+            continue;
+        }
+        for (r, &o) in r.iter_mut().zip(o) {
+            // (a residual at the format's end keeps its value: the iterate is then far off)
+            *r = r.checked_add(o).unwrap_or(*r);
+            let excess = r.checked_abs()?.checked_sub(S::EPSILON)?;
+            if excess > worst {
+                worst = excess;
+            }
+        }
+    }
+    Some(worst)
 }
 
 /// `h w f` (`w` the inverse mass) with the smaller of `h` and `w` multiplied last: in fixed
@@ -968,18 +957,6 @@ struct Solved<S> {
     curvature: S,
 }
 
-/// [`Force::jacobian_product`], out of line: the linear solve and the residual's correction
-/// for rounding call one copy (a finite-element product inlined into both doubled the
-/// membrane step's flash).
-#[inline(never)]
-fn jacobian<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
-    forces: &F,
-    state: &State<'_, S, D>,
-    product: JacobianProduct<'_, S, D>,
-) -> Result<(), StepError> {
-    forces.jacobian_product(state, product)
-}
-
 /// The CG residual, direction, product buffer and iterate of a trial iteration.
 struct Trial<'a, S, const D: usize> {
     residual: &'a [[S; D]],
@@ -1004,7 +981,7 @@ fn cg_trial<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     for (ap, (p, &m)) in ap.iter_mut().zip(p.iter().zip(state.mass)) {
         *ap = scale(m.checked_mul(factor)?, *p)?;
     }
-    jacobian(forces, &state, JacobianProduct { cx, cv, w: p, out: ap }).ok()?;
+    forces.jacobian_product(&state, JacobianProduct { cx, cv, w: p, out: ap }).ok()?;
     for (ap, &m) in ap.iter_mut().zip(state.mass) {
         if m == S::ZERO {
             *ap = [S::ZERO; D];
