@@ -36,11 +36,20 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// - Newton stagnates (four iterations, halvings included, without reducing the residual, or
 ///   a correction halved down to one unit that does not; the floor is then the rounding of the
 ///   forces themselves, e.g. `l - L` of a stiff spring with rest length) at a residual of at
-///   most `stall_tolerance` (times `max(1, max |v'_i|)` in floats) or at most the force's own
-///   rounding floor, `max_i h eps_x B_i / m_i` with `B_i` the [`Force::row_bounds`] of `df/dx`
-///   at the step's start and `eps_x` the positions' resolution (`eps max(1, max |x_j|)` in
-///   floats, `eps` in fixed point), whichever is larger: the best iterate is the step. The
-///   floor matters for light nodes among stiff forces (a tetrahedral mesh's corners in f32).
+///   most `stall_tolerance` (times `max(1, max |v'_i|)` in floats) or, in floats, at most the
+///   force's own rounding floor, `max_i h eps_x B_i / m_i` with `B_i` the
+///   [`Force::row_bounds`] of `df/dx` at the step's start and `eps_x = eps max(1, max |x_j|)`
+///   the positions' resolution, whichever is larger: the best iterate is the step. The floor
+///   matters for light nodes among stiff forces (a tetrahedral mesh's corners in f32).
+/// - Fixed point only: the solve has taken a correction, its last full correction moves no
+///   position by more than two units (`h |dv| <= 2 eps`) and the residual has not fallen in
+///   two iterations in a row: the positions are at their resolution, and the best iterate is
+///   the step. Fixed point forms the residual at the positions `x + h v'` rounded to the
+///   format and corrects it to first order for what was rounded off
+///   (`h M^-1 (df/dx) d`, [`Scalar::mul_rounding`]); what is left is the forces' own
+///   rounding, which for stiff elements (a unit of position moving `h f / m` by more than the
+///   step's load) no iterate gets below. A linear solve that broke down (an inner product
+///   beyond the format) does not count as a correction.
 ///   It stands in for `stall_tolerance` only when the solve reduced the residual of its load
 ///   (the first iterate's); a solve stalled within the floor that did not fails with
 ///   [`StepError::Unresolvable`]: its answer would be the old velocity, not the step (f32
@@ -55,7 +64,10 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// slope at its end is above half that at its start (`dv . A dv`, from CG) is stretched by 2
 /// or 4 (the power of two below the zero of the slope's linear model, at most 4: 8 overshot
 /// more often than not on the plate below), and kept when it reduces the residual further.
-/// Trials count as Newton iterations. On the corotated plate `scenarios/gmsh-plate.toml`
+/// In fixed point a trial that increased the largest residual is kept when the slope at its
+/// end is at least `-dv . M dv / 2` (it has not overshot the merit's minimum by more than half
+/// the way back; the forces' rounding, in every component, cancels in the sum). Trials count
+/// as Newton iterations. On the corotated plate `scenarios/gmsh-plate.toml`
 /// (`benches/plate-steps.sh`) with `mu = 100`, f64 backward Euler then converges at `dt`
 /// 0.02 to 0.16 (it stalled from 0.04 without the slope), f32 at 0.02 and 0.04; with
 /// `mu = 200`, f64 at 0.02 to 0.08 (it stalled from 0.04) and f32 at 0.02 and 0.04. Where it
@@ -84,7 +96,11 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 /// Accuracy: floats as stated above (tests/suite/numerics.rs: on random nonlinear networks,
 /// f32 and Q8.24 within 5e-6 and Q16.16 within 1.5e-3 of f64, as the explicit schemes are;
 /// `benches/implicit.sh`: the 40 x 40 membrane `scenarios/membrane-stretch1.toml` in f32 is
-/// within 2.2e-6 of f64 solved to rounding over its first 10 steps).
+/// within 2.2e-6 of f64 solved to rounding over its first 10 steps). Q16.16 on stiff
+/// cantilevers (mu = lambda = 1000, 80 triangles, 100 steps of 0.05, tests/suite/fem.rs):
+/// within 8.3e-4 of the f64 displacement over the run. Where the scaled linear system's inner
+/// products leave the format (`h^2 mu / m` in the hundreds: that cantilever at `dt = 1/2`,
+/// `scenarios/gmsh-beam.toml`), the step fails with `NotConverged`.
 ///
 /// Cost (`benches/implicit.sh`, `motes run --verbose`): that membrane takes 1.1 Newton and
 /// 15.6 CG iterations a step in f32 with the defaults (10 Newton and 78 CG iterations when

@@ -773,19 +773,49 @@ fn light_membranes_keep_to_f64_at_every_dt() {
 }
 
 /// A cantilever of 80 triangles (20 x 2 cells of 1/2, the left column pinned, mu = lambda =
-/// 1000, density 1) under gravity `g`, 100 backward-Euler steps of 1/20 in `S`: every frame's
-/// positions, in f64.
+/// 1000, density 1, interior node masses 1/4) under gravity `g`, 100 backward-Euler steps of
+/// 1/20 in `S`: every frame's positions, in f64.
 fn cantilever_frames<S: Scalar>(model: Model, g: f64) -> Vec<Vec<[f64; 2]>> {
+    cantilever_run::<S>(model, g, 0.05, 100)
+        .unwrap_or_else(|(n, err)| panic!("{} {model:?} g {g}: step {n}: {err}", S::NAME))
+}
+
+/// [`cantilever_frames`] with steps of `dt`: the frames, or the failed step and its error.
+fn cantilever_run<S: Scalar>(
+    model: Model,
+    g: f64,
+    dt: f64,
+    steps: usize,
+) -> Result<Vec<Vec<[f64; 2]>>, (usize, motes::StepError)> {
     let (rest, tris) = strip(20, 2, 0.5);
     let material = Material::new(model, s::<S>(1000.0), s::<S>(1000.0)).unwrap();
     let mut sys = hanging_membrane((&rest, &tris), material, 1.0, |p| p[0] == 0.0, g);
     let mut solver = BackwardEuler::default();
-    (0..100)
+    (0..steps)
         .map(|n| {
-            sys.step(&mut solver, s(0.05)).unwrap_or_else(|err| panic!("{} {model:?} g {g}: step {n}: {err}", S::NAME));
-            sys.positions().iter().map(|p| p.map(|c| c.to_f64())).collect()
+            sys.step(&mut solver, s(dt)).map_err(|err| (n, err))?;
+            Ok(sys.positions().iter().map(|p| p.map(|c| c.to_f64())).collect())
         })
         .collect()
+}
+
+/// Where Q16.16 backward Euler stops on that cantilever (g = 1): its linear system, scaled to
+/// a largest node mass of 1, has `h^2 mu / m` of 250 at `dt = 1/4`, where it runs (within
+/// 1.5e-4 of the f64 displacement over 5 s), and 1000 at `dt = 1/2`, where CG's inner products
+/// leave the format and the first step fails with `NotConverged`.
+#[test]
+fn fixed_point_cantilevers_stop_at_the_formats_range() {
+    let wide = cantilever_run::<f64>(Model::Linear, 1.0, 0.25, 20).unwrap();
+    let narrow = cantilever_run::<I16F16>(Model::Linear, 1.0, 0.25, 20).unwrap();
+    let (rest, _) = strip(20, 2, 0.5);
+    let reach = wide.iter().flat_map(|f| f.iter().zip(&rest)).map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]));
+    let reach = reach.fold(0.0, f64::max);
+    let pairs = wide.iter().zip(&narrow).flat_map(|(a, b)| a.iter().zip(b));
+    let worst = pairs.map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1])).fold(0.0, f64::max);
+    println!("Q16.16 dt 1/4: {:.3e} of the displacement {reach:.3}", worst / reach);
+    assert!(worst <= 1e-3 * reach, "{worst:.3e} from f64 (displacement {reach:.3})");
+    let result = cantilever_run::<I16F16>(Model::Linear, 1.0, 0.5, 1);
+    assert!(matches!(result, Err((0, motes::StepError::NotConverged { .. }))), "{:?}", result.err());
 }
 
 /// Q16.16 backward Euler converges on stiff cantilevers, where a unit of position (2^-16)
