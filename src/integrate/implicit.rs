@@ -603,13 +603,13 @@ fn forcing<S: Scalar>(settings: &SolverSettings<S>, goal: S, worst: S, previous:
     Ok(if forced > half { forced } else { half })
 }
 
-/// The rounding of the force itself in velocity units, `max_i h eps_x B_i / m_i`: the start
-/// state's positions are known to `eps_x` (floats: `eps max(1, max |x_j|)`, two half-units of
-/// their largest magnitude; fixed point: `eps`), and that moves force row `i` by up to its
-/// [`Force::row_bounds`] `B_i` (`sum_j |df_i/dx_j|`). A residual below it cannot be resolved
-/// in the scalar (a light node among stiff elements in f32), so a stagnated solve accepts it as
-/// it accepts `tolerance`. Zero when a bound overflows (then only `tolerance` counts). Uses
-/// `rows` as scratch.
+/// Floats: the rounding of the force itself in velocity units, `max_i h eps_x B_i / m_i`: the
+/// start state's positions are known to `eps_x = eps max(1, max |x_j|)` (two half-units of
+/// their largest magnitude), and that moves force row `i` by up to its [`Force::row_bounds`]
+/// `B_i` (`sum_j |df_i/dx_j|`). A residual below it cannot be resolved in the scalar (a light
+/// node among stiff elements in f32), so a stagnated solve accepts it as it accepts
+/// `tolerance`. Zero when a bound overflows (then only `tolerance` counts), and in fixed point,
+/// whose residual is corrected for that rounding ([`unrounded`]). Uses `rows` as scratch.
 fn force_noise<S: Scalar, const D: usize, F: Force<S, D> + ?Sized>(
     frozen: Frozen<'_, S, D>,
     forces: &F,
