@@ -41,6 +41,11 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 ///   [`Force::row_bounds`] of `df/dx` at the step's start and `eps_x = eps max(1, max |x_j|)`
 ///   the positions' resolution, whichever is larger: the best iterate is the step. The floor
 ///   matters for light nodes among stiff forces (a tetrahedral mesh's corners in f32).
+///   It stands in for `stall_tolerance` only when the solve reduced the residual of its load
+///   (the first iterate's); a solve stalled within the floor that did not fails with
+///   [`StepError::Unresolvable`]: its answer would be the old velocity, not the step (f32
+///   positions far from the origin among stiff elements, whose forces round by as much as the
+///   load).
 /// - Fixed point only: the solve has taken a correction, its last full correction moves no
 ///   position by more than two units (`h |dv| <= 2 eps`) and the residual has not fallen in
 ///   two iterations in a row: the positions are at their resolution, and the best iterate is
@@ -50,11 +55,6 @@ use crate::{Derivative, Force, JacobianProduct, Scalar, State, StepError};
 ///   rounding, which for stiff elements (a unit of position moving `h f / m` by more than the
 ///   step's load) no iterate gets below. A linear solve that broke down (an inner product
 ///   beyond the format) does not count as a correction.
-///   It stands in for `stall_tolerance` only when the solve reduced the residual of its load
-///   (the first iterate's); a solve stalled within the floor that did not fails with
-///   [`StepError::Unresolvable`]: its answer would be the old velocity, not the step (f32
-///   positions far from the origin among stiff elements, whose forces round by as much as the
-///   load).
 ///
 /// Each Newton correction is a line search on the merit `|v' - v|_M^2 / 2 + U(x + h v')` (the
 /// incremental potential where the forces have one) through its slope along the correction,
