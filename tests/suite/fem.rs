@@ -799,6 +799,18 @@ fn cantilever_run<S: Scalar>(
         .collect()
 }
 
+/// The largest displacement from the cantilever's rest shape over `frames`.
+fn cantilever_reach(frames: &[Vec<[f64; 2]>]) -> f64 {
+    let (rest, _) = strip(20, 2, 0.5);
+    cantilever_deviation(frames, &vec![rest; frames.len()])
+}
+
+/// The largest distance between a node in `a` and the same node in the same frame of `b`.
+fn cantilever_deviation(a: &[Vec<[f64; 2]>], b: &[Vec<[f64; 2]>]) -> f64 {
+    let pairs = a.iter().zip(b).flat_map(|(a, b)| a.iter().zip(b));
+    pairs.map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1])).fold(0.0, f64::max)
+}
+
 /// Where Q16.16 backward Euler stops on that cantilever (g = 1): its linear system, scaled to
 /// a largest node mass of 1, has `h^2 mu / m` of 250 at `dt = 1/4`, where it runs (within
 /// 1.5e-4 of the f64 displacement over 5 s), and 1000 at `dt = 1/2`, where CG's inner products
@@ -807,11 +819,7 @@ fn cantilever_run<S: Scalar>(
 fn fixed_point_cantilevers_stop_at_the_formats_range() {
     let wide = cantilever_run::<f64>(Model::Linear, 1.0, 0.25, 20).unwrap();
     let narrow = cantilever_run::<I16F16>(Model::Linear, 1.0, 0.25, 20).unwrap();
-    let (rest, _) = strip(20, 2, 0.5);
-    let reach = wide.iter().flat_map(|f| f.iter().zip(&rest)).map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]));
-    let reach = reach.fold(0.0, f64::max);
-    let pairs = wide.iter().zip(&narrow).flat_map(|(a, b)| a.iter().zip(b));
-    let worst = pairs.map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1])).fold(0.0, f64::max);
+    let (worst, reach) = (cantilever_deviation(&wide, &narrow), cantilever_reach(&wide));
     println!("Q16.16 dt 1/4: {:.3e} of the displacement {reach:.3}", worst / reach);
     assert!(worst <= 1e-3 * reach, "{worst:.3e} from f64 (displacement {reach:.3})");
     let result = cantilever_run::<I16F16>(Model::Linear, 1.0, 0.5, 1);
@@ -833,14 +841,11 @@ fn fixed_point_stiff_cantilevers_keep_to_f64() {
     for model in [Model::Linear, Model::Corotated] {
         for g in [1.0, 0.1] {
             let wide = cantilever_frames::<f64>(model, g);
-            let (rest, _) = strip(20, 2, 0.5);
-            let reach = wide.iter().flat_map(|f| f.iter().zip(&rest)).map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]));
-            let reach = reach.fold(0.0, f64::max);
+            let reach = cantilever_reach(&wide);
             for (name, narrow) in
                 [("f32", cantilever_frames::<f32>(model, g)), ("Q16.16", cantilever_frames::<I16F16>(model, g))]
             {
-                let pairs = wide.iter().zip(&narrow).flat_map(|(a, b)| a.iter().zip(b));
-                let worst = pairs.map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1])).fold(0.0, f64::max);
+                let worst = cantilever_deviation(&wide, &narrow);
                 println!("{name} {model:?} g {g}: {:.3e} of the displacement {reach:.3}", worst / reach);
                 assert!(
                     worst <= 1e-3 * reach,
